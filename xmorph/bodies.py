@@ -1,0 +1,44 @@
+"""A generic Gymnasium MuJoCo env for a user's own body: observation = (qpos, qvel), action = actuator controls.
+
+Bodies that Gymnasium or gymnasium-robotics already simulate (point, ant) use those envs instead, so that their
+physics match what PointMaze/AntMaze users know; a new body declared only by an MJCF file runs here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
+
+
+class BodyEnv(MujocoEnv):
+    """The bare body: no task, no reward, no termination (the maze around it supplies those)."""
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"]}
+
+    def __init__(self, xml_file: str, frame_skip: int = 1, reset_noise_scale: float = 0.0, **kwargs: Any):
+        self._reset_noise_scale = reset_noise_scale
+        # Observation size is known only after the model is loaded; MujocoEnv needs a space up front.
+        placeholder = spaces.Box(-np.inf, np.inf, shape=(1,), dtype=np.float64)
+        super().__init__(xml_file, frame_skip, observation_space=placeholder, **kwargs)
+        self.metadata = {**self.metadata, "render_fps": int(np.round(1.0 / self.dt))}
+        size = self.model.nq + self.model.nv
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+
+    def step(self, action: np.ndarray):
+        self.do_simulation(np.clip(action, self.action_space.low, self.action_space.high), self.frame_skip)
+        if self.render_mode == "human":
+            self.render()
+        return self._get_obs(), 0.0, False, False, {}
+
+    def reset_model(self) -> np.ndarray:
+        noise = self._reset_noise_scale
+        qpos = self.init_qpos + self.np_random.uniform(-noise, noise, size=self.model.nq)
+        qvel = self.init_qvel + noise * self.np_random.standard_normal(self.model.nv)
+        self.set_state(qpos, qvel)
+        return self._get_obs()
+
+    def _get_obs(self) -> np.ndarray:
+        return np.concatenate([self.data.qpos, self.data.qvel]).astype(np.float64)

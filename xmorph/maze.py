@@ -1,0 +1,232 @@
+"""Mazes: grid maps that any registered morphology can be put in.
+
+A maze is declared in YAML (built-ins in the repository's `mazes/` folder, users' in `--maze-dir` or
+`$XMORPH_MAZE_PATH`) or by `register_maze(...)`. The map uses gymnasium-robotics' encoding: rows from the top,
+``1`` a wall, ``0`` free, ``r`` a start cell, ``g`` a goal cell, ``c`` either. A cell's size in metres belongs to
+the body (`Morphology.maze_cell_size`: point 1 m, ant 4 m) unless the maze overrides it per morphology.
+
+Coordinates here are in the shared goal space: maze-cell units, origin at the map centre, x to the right and
+y up, which is gymnasium-robotics' metric layout divided by the cell size.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from xmorph.errors import SpecError, UnknownNameError, XmorphError
+
+BUILTIN_DIR = Path(__file__).resolve().parent.parent / "mazes"
+PATH_ENV_VAR = "XMORPH_MAZE_PATH"
+
+Cell = tuple[int, int]  # (row i, column j)
+_SYMBOLS = {0, 1, "r", "g", "c"}
+
+
+@dataclass(frozen=True)
+class Maze:
+    name: str
+    map: tuple[tuple[Any, ...], ...]
+    title: str = ""
+    description: str = ""
+    max_episode_steps: Mapping[str, int] = field(default_factory=lambda: {"default": 1000})
+    """Time limit per morphology name, with a ``default`` for bodies not listed."""
+    cell_size: Mapping[str, float] = field(default_factory=dict)
+    """Per-morphology override of the body's own `maze_cell_size`."""
+    source: str = "<python>"
+
+    # ---- grid ---------------------------------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.map), len(self.map[0])
+
+    def is_free(self, cell: Cell) -> bool:
+        i, j = cell
+        rows, cols = self.shape
+        return 0 <= i < rows and 0 <= j < cols and self.map[i][j] != 1
+
+    @property
+    def free_cells(self) -> list[Cell]:
+        rows, cols = self.shape
+        return [(i, j) for i in range(rows) for j in range(cols) if self.map[i][j] != 1]
+
+    def cells_marked(self, *symbols: str) -> list[Cell]:
+        return [c for c in self.free_cells if self.map[c[0]][c[1]] in symbols]
+
+    @property
+    def start_cells(self) -> list[Cell]:
+        return self.cells_marked("r", "c") or self.free_cells
+
+    @property
+    def goal_cells(self) -> list[Cell]:
+        return self.cells_marked("g", "c") or self.free_cells
+
+    def gym_map(self) -> list[list[Any]]:
+        """The map as gymnasium-robotics' `Maze.make_maze` expects it."""
+        return [list(row) for row in self.map]
+
+    # ---- goal-space geometry (cell units) -----------------------------------------------------------------
+    def cell_center(self, cell: Cell) -> np.ndarray:
+        rows, cols = self.shape
+        return np.array([cell[1] + 0.5 - cols / 2.0, rows / 2.0 - (cell[0] + 0.5)])
+
+    def cell_of(self, xy: Sequence[float]) -> Cell:
+        rows, cols = self.shape
+        return int(np.floor(rows / 2.0 - xy[1])), int(np.floor(xy[0] + cols / 2.0))
+
+    def shortest_path(self, start: Cell, goal: Cell) -> list[Cell]:
+        """Cells from `start` to `goal` inclusive, 4-connected, by breadth-first search; [] if unreachable."""
+        if not (self.is_free(start) and self.is_free(goal)):
+            return []
+        parent: dict[Cell, Cell | None] = {start: None}
+        queue = deque([start])
+        while queue:
+            cell = queue.popleft()
+            if cell == goal:
+                path = [cell]
+                while parent[path[-1]] is not None:
+                    path.append(parent[path[-1]])
+                return path[::-1]
+            for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                nxt = (cell[0] + di, cell[1] + dj)
+                if nxt not in parent and self.is_free(nxt):
+                    parent[nxt] = cell
+                    queue.append(nxt)
+        return []
+
+    # ---- per-morphology settings --------------------------------------------------------------------------
+    def time_limit(self, morphology: str) -> int:
+        return int(self.max_episode_steps.get(morphology, self.max_episode_steps["default"]))
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "title": self.title,
+            "description": self.description,
+            "source": self.source,
+            "shape": list(self.shape),
+            "start_cells": [list(c) for c in self.start_cells],
+            "goal_cells": [list(c) for c in self.goal_cells],
+            "max_episode_steps": dict(self.max_episode_steps),
+            "cell_size": dict(self.cell_size),
+            "map": "\n".join("".join({1: "#", 0: ".", "r": "S", "g": "G", "c": "*"}[x] for x in row)
+                             for row in self.map),
+        }
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Registry
+# --------------------------------------------------------------------------------------------------------------
+
+_REGISTRY: dict[str, Maze] = {}
+_LOADED_DIRS: set[Path] = set()
+
+
+def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = None, /, **fields: Any) -> Maze:
+    """Register a maze from a `Maze`, a mapping of YAML fields, keyword fields, or a YAML path."""
+    if isinstance(spec, (str, os.PathLike)):
+        path = Path(spec)
+        maze = maze_from_dict(_read_yaml(path), source=str(path))
+    else:
+        if spec is None:
+            spec = fields
+        maze = spec if isinstance(spec, Maze) else maze_from_dict(dict(spec), source="<python>")
+    _REGISTRY[maze.name] = maze
+    from xmorph import registration
+
+    registration.register_maze_envs(mazes=[maze.name])
+    return maze
+
+
+def get_maze(name: str | Maze) -> Maze:
+    if isinstance(name, Maze):
+        return name
+    _ensure_loaded()
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise UnknownNameError("maze", name, _REGISTRY) from None
+
+
+def list_mazes() -> list[str]:
+    _ensure_loaded()
+    return sorted(_REGISTRY)
+
+
+def load_maze_dir(directory: str | os.PathLike) -> list[Maze]:
+    directory = Path(directory).resolve()
+    if not directory.is_dir():
+        raise XmorphError(f"maze folder {directory} does not exist")
+    _LOADED_DIRS.add(directory)
+    return [register_maze(p) for p in sorted(directory.glob("*.yaml")) + sorted(directory.glob("*.yml"))]
+
+
+def _ensure_loaded() -> None:
+    dirs = [BUILTIN_DIR] + [Path(p) for p in os.environ.get(PATH_ENV_VAR, "").split(os.pathsep) if p]
+    for d in dirs:
+        if d.resolve() not in _LOADED_DIRS:
+            load_maze_dir(d)
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise XmorphError(f"{path}: is not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    if not isinstance(data, dict):
+        raise XmorphError(f"{path}: expected a mapping of fields at the top level")
+    return data
+
+
+def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
+    known = {"name", "map", "title", "description", "max_episode_steps", "cell_size"}
+    for key in data:
+        if key not in known:
+            raise SpecError(source, key, f"unknown field; known fields: {', '.join(sorted(known))}")
+    for key in ("name", "map"):
+        if key not in data:
+            raise SpecError(source, key, "missing")
+    name = data["name"]
+    if not isinstance(name, str) or not name.replace("_", "").replace("-", "").isalnum():
+        raise SpecError(source, "name", f"must be a word of letters, digits, '_' or '-', got {name!r}")
+    grid = data["map"]
+    if not (isinstance(grid, list) and grid and all(isinstance(r, list) and r for r in grid)):
+        raise SpecError(source, "map", "must be a non-empty list of rows, each a list of 1, 0, r, g or c")
+    width = len(grid[0])
+    for i, row in enumerate(grid):
+        if len(row) != width:
+            raise SpecError(source, "map", f"row {i} has {len(row)} cells, row 0 has {width}")
+        for j, sym in enumerate(row):
+            if sym not in _SYMBOLS or isinstance(sym, bool):
+                raise SpecError(source, "map", f"cell ({i}, {j}) is {sym!r}; use 1 (wall), 0, r, g or c")
+    steps = data.get("max_episode_steps", {"default": 1000})
+    if isinstance(steps, int):
+        steps = {"default": steps}
+    if not isinstance(steps, dict) or "default" not in steps or not all(
+            isinstance(v, int) and v > 0 for v in steps.values()):
+        raise SpecError(source, "max_episode_steps", "must be a positive integer or {morphology: steps, "
+                                                     "default: steps}")
+    cell_size = data.get("cell_size", {}) or {}
+    if not isinstance(cell_size, dict) or not all(isinstance(v, (int, float)) and v > 0
+                                                  for v in cell_size.values()):
+        raise SpecError(source, "cell_size", "must map morphology names to positive sizes in metres")
+    maze = Maze(name=name, map=tuple(tuple(r) for r in grid), title=data.get("title") or _camel(name),
+                description=data.get("description", ""), max_episode_steps=steps, cell_size=cell_size,
+                source=source)
+    if not maze.free_cells:
+        raise SpecError(source, "map", "has no free cell")
+    for s in maze.start_cells:
+        if not any(maze.shortest_path(s, g) for g in maze.goal_cells):
+            raise SpecError(source, "map", f"no goal cell can be reached from start cell {s}")
+    return maze
+
+
+def _camel(name: str) -> str:
+    return "".join(part.capitalize() for part in name.replace("-", "_").split("_"))

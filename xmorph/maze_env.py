@@ -1,0 +1,185 @@
+"""MazeEnv: any registered morphology in any registered maze, as a goal-conditioned Gymnasium env.
+
+It builds on gymnasium-robotics' maze machinery (`Maze.make_maze` for the walls, `maze_v4.MazeEnv` for start and
+goal sampling, position noise and the 0.45 m success rule), so point and ant behave here as in PointMaze and
+AntMaze: the same walls, the same time limits, the same `info["success"]`. What it adds:
+
+- any body: the body comes from the morphology registry, modifiers applied, simulated by the morphology's env;
+- episodes end on success by default (``continuing_task=False``) and end as failures when the body flips;
+- ``info["goal_cell_reached"]`` besides ``info["success"]``;
+- the goal space: `to_goal_space` maps metres to maze-cell units shared by all bodies;
+- no temporary files left behind (gymnasium-robotics 1.4.2 leaves one XML per env in the temp folder).
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium_robotics.envs.maze import maze_v4
+
+from xmorph.goals import GoalProjection
+from xmorph.maze import Maze, get_maze
+from xmorph.morphology import Morphology, get_morphology
+
+SUCCESS_RADIUS = 0.45  # metres, as gymnasium-robotics (not scaled with the cell size)
+
+
+class MazeEnv(maze_v4.MazeEnv):
+    """A morphology in a maze. Observations are dicts: ``observation``, ``achieved_goal``, ``desired_goal``
+    (goals in metres, as gymnasium-robotics); `to_goal_space` converts them to cell units."""
+
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        morphology: str | Morphology = "point",
+        maze: str | Maze = "umaze",
+        reward_type: str = "sparse",
+        continuing_task: bool = False,
+        reset_target: bool = False,
+        position_noise_range: float = 0.25,
+        render_mode: str | None = None,
+        cell_size: float | None = None,
+        **body_kwargs: Any,
+    ):
+        self.morphology = get_morphology(morphology)
+        self.maze_spec = get_maze(maze)
+        scaling = float(cell_size or self.maze_spec.cell_size.get(self.morphology.name,
+                                                                  self.morphology.maze_cell_size))
+        with tempfile.TemporaryDirectory(prefix=f"xmorph-{self.morphology.name}-") as tmp:
+            body_xml = self.morphology.write_xml(tmp, "body.xml")
+            super().__init__(
+                agent_xml_path=str(body_xml),
+                reward_type=reward_type,
+                continuing_task=continuing_task,
+                reset_target=reset_target,
+                maze_map=self.maze_spec.gym_map(),
+                maze_size_scaling=scaling,
+                maze_height=self.morphology.maze_wall_height,
+                position_noise_range=position_noise_range,
+            )
+            # make_maze wrote the maze XML beside the temp folder and never removes it: move it next to the
+            # body's assets (so relative asset paths resolve), load it, and let the folder go.
+            leaked = Path(self.tmp_xml_file_path)
+            maze_xml = Path(tmp) / "maze.xml"
+            try:
+                shutil.move(str(leaked), maze_xml)
+                self.body_env = self.morphology.make_body_env(str(maze_xml), render_mode=render_mode,
+                                                              **body_kwargs)
+            finally:
+                leaked.unlink(missing_ok=True)
+        self.tmp_xml_file_path = None
+
+        model = self.body_env.model
+        self.target_site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
+        self._goal_index = list(self.morphology.goal_index)
+        self._placement_index = self._root_qpos_index(model)
+        self._upright_body = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, self.morphology.upright_body)
+                              if self.morphology.upright_body else -1)
+        body_dim = self.body_env.observation_space.shape[0]
+        keep = np.ones(body_dim, dtype=bool)
+        if not self.morphology.goal_in_observation:
+            keep[self._goal_index] = False
+        self._keep = np.flatnonzero(keep)
+
+        self.goal_projection = GoalProjection(index=(0, 1), cell_size=scaling)
+        self.action_space = self.body_env.action_space
+        self.observation_space = spaces.Dict(
+            observation=spaces.Box(-np.inf, np.inf, shape=(len(self._keep),), dtype=np.float64),
+            achieved_goal=spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64),
+            desired_goal=spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64),
+        )
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.body_env.dt))}
+        self.goal = np.zeros(2)
+
+    # ---- gymnasium API ------------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed, options=options)  # samples self.goal and self.reset_pos (metres, with noise)
+        self.body_env.init_qpos[self._placement_index] = self.reset_pos
+        body_obs, _ = self.body_env.reset(seed=seed)
+        obs = self._get_obs(body_obs)
+        return obs, self._info(obs["achieved_goal"])
+
+    def step(self, action: np.ndarray):
+        body_obs, _, _, _, _ = self.body_env.step(action)
+        obs = self._get_obs(body_obs)
+        info = self._info(obs["achieved_goal"])
+        reward = float(self.compute_reward(obs["achieved_goal"], self.goal, info))
+        terminated = info["flipped"] or (info["success"] and not self.continuing_task)
+        self.update_goal(obs["achieved_goal"])
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, bool(terminated), False, info
+
+    def render(self):
+        return self.body_env.render()
+
+    def close(self):
+        self.body_env.close()
+
+    # ---- goal space ---------------------------------------------------------------------------------------
+    def to_goal_space(self, xy_metres: np.ndarray) -> np.ndarray:
+        """Metres in this env to maze-cell units (the goal space shared by all bodies)."""
+        return self.goal_projection.from_metres(xy_metres)
+
+    @property
+    def cell_size(self) -> float:
+        return self.goal_projection.cell_size
+
+    @property
+    def goal_cell(self) -> tuple[int, int]:
+        return self.maze_spec.cell_of(self.to_goal_space(self.goal))
+
+    @property
+    def dt(self) -> float:
+        return self.body_env.dt
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        return self.body_env.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        return self.body_env.data
+
+    # ---- internals ----------------------------------------------------------------------------------------
+    def update_target_site_pos(self) -> None:
+        height = self.maze.maze_height / 2 * self.maze.maze_size_scaling
+        self.body_env.model.site_pos[self.target_site_id] = np.append(self.goal, height)
+
+    def _get_obs(self, body_obs: np.ndarray) -> dict[str, np.ndarray]:
+        return {
+            "observation": body_obs[self._keep].astype(np.float64),
+            "achieved_goal": body_obs[self._goal_index].astype(np.float64),
+            "desired_goal": self.goal.astype(np.float64).copy(),
+        }
+
+    def _info(self, achieved: np.ndarray) -> dict[str, Any]:
+        success = bool(np.linalg.norm(achieved - self.goal) <= SUCCESS_RADIUS)
+        cell = self.maze_spec.cell_of(self.to_goal_space(achieved))
+        return {"success": success, "goal_cell_reached": cell == self.goal_cell, "flipped": self._flipped()}
+
+    def _flipped(self) -> bool:
+        if self._upright_body < 0:
+            return False
+        # z component of the body's z axis in world coordinates: 1 upright, < 0 upside down.
+        return bool(self.body_env.data.xmat[self._upright_body, 8] < self.morphology.min_upright)
+
+    def _root_qpos_index(self, model: mujoco.MjModel) -> list[int]:
+        if self.morphology.root_joint:
+            jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, self.morphology.root_joint)
+            if jid < 0:
+                from xmorph.errors import SpecError
+
+                raise SpecError(self.morphology.source, "root_joint",
+                                f"no joint named {self.morphology.root_joint!r} in the body")
+            adr = int(model.jnt_qposadr[jid])
+            return [adr, adr + 1]
+        return list(self.morphology.goal_index)

@@ -1,0 +1,42 @@
+"""Gymnasium ids for every (morphology, maze) pair: ``xmorph/{Body}Maze-{Maze}-v0``.
+
+`import xmorph` registers the built-ins (e.g. ``xmorph/AntMaze-UMaze-v0``, ``xmorph/PointMaze-Large-v0``); a
+morphology or maze registered later gets its ids at once. ``gym.make("xmorph:xmorph/AntMaze-UMaze-v0")`` also
+works without importing xmorph first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import gymnasium as gym
+
+ENTRY_POINT = "xmorph.maze_env:MazeEnv"
+
+
+def title(name: str) -> str:
+    return "".join(part.capitalize() for part in name.replace("-", "_").split("_"))
+
+
+def env_id(morphology: str, maze: str) -> str:
+    from xmorph.maze import get_maze
+
+    return f"xmorph/{title(morphology)}Maze-{get_maze(maze).title}-v0"
+
+
+def register_maze_envs(morphologies: Iterable[str] | None = None, mazes: Iterable[str] | None = None) -> None:
+    from xmorph.maze import get_maze, list_mazes
+    from xmorph.morphology import list_morphologies
+
+    for morph in morphologies if morphologies is not None else list_morphologies():
+        for maze_name in mazes if mazes is not None else list_mazes():
+            maze = get_maze(maze_name)
+            env = f"xmorph/{title(morph)}Maze-{maze.title}-v0"
+            gym.registry.pop(env, None)  # re-registration replaces, without gymnasium's override warning
+            gym.register(env, entry_point=ENTRY_POINT, kwargs={"morphology": morph, "maze": maze.name},
+                         max_episode_steps=maze.time_limit(morph))
+
+
+def make_maze_env(morphology: str, maze: str, **kwargs) -> gym.Env:
+    """`gym.make` of the pair's registered id (time limit included)."""
+    return gym.make(env_id(morphology, maze), **kwargs)
