@@ -17,9 +17,10 @@ class XmorphError(Exception):
 class UnknownNameError(XmorphError, KeyError):
     """A registry lookup for a name that is not registered."""
 
-    def __init__(self, kind: str, name: str, known: Iterable[str]):
+    def __init__(self, kind: str, name: str, known: Iterable[str], plural: str | None = None):
         self.kind, self.name, self.known = kind, name, sorted(known)
-        super().__init__(f"unknown {kind} {name!r}; registered {kind}s: {', '.join(self.known) or '(none)'}")
+        plural = plural or (kind[:-1] + "ies" if kind.endswith("y") else kind + "s")
+        super().__init__(f"unknown {kind} {name!r}; registered {plural}: {', '.join(self.known) or '(none)'}")
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return self.args[0]

@@ -116,6 +116,7 @@ class Morphology:
         Gymnasium's own tasks take the result, e.g. ``gym.make("Ant-v5", xml_file=str(path))``.
         """
         model = self.mjcf_model()
+        compile_mjcf(model, what=f"morphology {self.name!r}")  # a clear error here, not deep inside an env
         filename = filename or f"{self.name}.xml"
         mjcf.export_with_assets(model, str(directory), out_file_name=filename)
         return Path(directory) / filename
@@ -295,16 +296,17 @@ def morphology_from_dict(data: dict[str, Any], source: str) -> Morphology:
     data["source"] = source
 
     # Types and values.
-    try:
-        data["frame_skip"] = int(data.get("frame_skip", 1))
-        data["maze_cell_size"] = float(data.get("maze_cell_size", 1.0))
-        data["maze_wall_height"] = float(data.get("maze_wall_height", 0.5))
-        data["min_upright"] = float(data.get("min_upright", 0.0))
-    except (TypeError, ValueError) as exc:
-        raise SpecError(source, "frame_skip/maze/upright", f"must be numbers ({exc})") from None
-    if data["frame_skip"] < 1:
+    numbers = {"frame_skip": ("frame_skip", int), "maze_cell_size": ("maze.cell_size", float),
+               "maze_wall_height": ("maze.wall_height", float), "min_upright": ("upright.min", float)}
+    for key, (shown, kind) in numbers.items():
+        if key in data:
+            try:
+                data[key] = kind(data[key])
+            except (TypeError, ValueError):
+                raise SpecError(source, shown, f"must be a number, got {data[key]!r}") from None
+    if data.get("frame_skip", 1) < 1:
         raise SpecError(source, "frame_skip", "must be >= 1")
-    if data["maze_cell_size"] <= 0:
+    if data.get("maze_cell_size", 1.0) <= 0:
         raise SpecError(source, "maze.cell_size", "must be > 0")
     gi = data.get("goal_index", (0, 1))
     if not (isinstance(gi, (list, tuple)) and len(gi) == 2 and all(isinstance(i, int) for i in gi)):
@@ -316,7 +318,7 @@ def morphology_from_dict(data: dict[str, Any], source: str) -> Morphology:
         raise SpecError(source, "env", "must be 'module:Class'")
     data["modify"] = validate_modifiers(data.get("modify", {}) or {}, source)
     morph = Morphology(**data)
-    morph.mjcf_path()  # fail early on a missing file
+    morph.mjcf_model()  # fail at registration on a missing file or a modifier naming nothing in the body
     return morph
 
 

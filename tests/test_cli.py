@@ -1,0 +1,89 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+DATA = __import__("pathlib").Path(__file__).parent / "data"
+
+
+def test_lists(cli):
+    code, out, _ = cli("morphologies", "list")
+    assert code == 0 and "point" in out and "ant" in out
+    code, out, _ = cli("mazes", "list")
+    assert code == 0 and all(m in out for m in ("umaze", "medium", "large"))
+
+
+def test_show(cli):
+    code, out, _ = cli("morphologies", "show", "ant")
+    assert code == 0 and "control_hz: 20.0" in out and "action_dim: 8" in out
+    code, out, _ = cli("mazes", "show", "umaze")
+    assert code == 0 and "#S..#" in out and "#G..#" in out
+
+
+def test_user_morphology_dir_flag(cli):
+    code, out, _ = cli("--morphology-dir", str(DATA), "morphologies", "show", "long_leg_ant")
+    assert code == 0 and "base: ant" in out and "length" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["morphologies", "show", "octopus"], "unknown morphology 'octopus'; registered morphologies:"),
+    (["mazes", "show", "labyrinth"], "unknown maze 'labyrinth'; registered mazes: large, medium"),
+    (["train", "--imitator", "octopus"], "unknown morphology 'octopus'"),
+    (["demos", "--expert", "point", "--maze", "nowhere", "--out", "x"], "unknown maze 'nowhere'"),
+    (["evaluate", "no/such/thing", "--episodes", "1"], "no policy 'no/such/thing'"),
+    (["--morphology-dir", "/no/such/dir", "morphologies", "list"], "does not exist"),
+])
+def test_bad_input_is_one_line_and_exit_2(cli, argv, message):
+    code, out, err = cli(*argv)
+    assert code == 2 and message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_malformed_yaml_via_cli_names_file_and_field(cli, tmp_path):
+    (tmp_path / "bad.yaml").write_text("name: t_cli_bad\nbase: ant\nmodify: {gear: {hip_9: 2}}\n")
+    code, _, err = cli("--morphology-dir", str(tmp_path), "morphologies", "list")
+    assert code == 2 and "bad.yaml" in err and "'modify.gear.hip_9'" in err
+
+
+def test_broken_mjcf_via_cli_says_it_does_not_compile(cli, tmp_path):
+    (tmp_path / "b.xml").write_text('<mujoco><worldbody><body><geom size=".1"/></body></worldbody>'
+                                    '<actuator><motor joint="nope"/></actuator></mujoco>')
+    (tmp_path / "b.yaml").write_text("name: t_cli_broken\nmjcf: b.xml\n")
+    code, _, err = cli("--morphology-dir", str(tmp_path), "morphologies", "show", "t_cli_broken")
+    assert code == 2 and "does not compile" in err and "Traceback" not in err
+
+
+def test_train_says_clearly_it_is_not_there_yet():
+    """The README's main command, as a user runs it: a clear line and exit code 2, no traceback."""
+    proc = subprocess.run([sys.executable, "-m", "xmorph.cli", "train", "--expert", "point", "--imitator", "ant"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "xmorph: error:" in proc.stderr
+
+
+def test_demos_then_evaluate(cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = cli("demos", "--expert", "point", "--maze", "umaze", "-n", "5", "--out", "demos")
+    assert code == 0, err
+    assert "wrote 5 demonstrations" in out
+    from xmorph.demos import load_demos
+
+    assert len(load_demos(tmp_path / "demos")) == 5
+    code, out, err = cli("evaluate", "expert:point", "--maze", "medium", "--episodes", "5", "--out", "ev")
+    assert code == 0, err
+    report = json.loads((tmp_path / "ev" / "evaluation.json").read_text())
+    assert report["success_rate"] == 1.0 and report["episodes"] == 5 and len(report["success_ci95"]) == 2
+    assert report["maze"] == "medium" and (tmp_path / "ev" / "trajectories.png").is_file()
+    assert (tmp_path / "ev" / "config.yaml").is_file() and (tmp_path / "ev" / "metrics.csv").is_file()
+
+
+def test_evaluate_a_run_folder_uses_its_config(cli, tmp_path):
+    from xmorph.policy import GaussianMLPPolicy, policy_entry
+    from xmorph.runs import Run
+
+    run = Run(tmp_path / "run", {"imitator": "point", "maze": "umaze"}, tensorboard=False)
+    run.save_checkpoint({"policy": policy_entry(GaussianMLPPolicy(8, 2, hidden=(16,)))}, step=7)
+    code, out, err = cli("evaluate", str(tmp_path / "run"), "--episodes", "2")
+    assert code == 0, err
+    report = json.loads((tmp_path / "run" / "evaluation.json").read_text())
+    assert report["morphology"] == "point" and report["episodes"] == 2

@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+import xmorph
+from xmorph.evaluate import evaluate_policy, plot_trajectories, wilson_interval
+from xmorph.experts import make_expert
+from xmorph.policy import GaussianMLPPolicy, RandomPolicy, load_policy, save_policy
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson_interval(50, 100)
+    assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
+    lo, hi = wilson_interval(100, 100)
+    assert lo == pytest.approx(0.9630, abs=1e-4) and hi == 1.0
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+
+
+def test_evaluate_expert_and_random_differ():
+    env = xmorph.make_maze_env("point", "umaze")
+    good = evaluate_policy(make_expert("point", env, seed=0), env, episodes=10, progress=False)
+    bad = evaluate_policy(RandomPolicy(env.action_space, seed=0), env, episodes=10, progress=False)
+    assert good.success_rate == 1.0 and good.success_ci95[0] > 0.65
+    assert good.mean_steps_to_goal is not None and 50 < good.mean_steps_to_goal < 300
+    assert good.mean_return == pytest.approx(1.0)  # sparse reward: 1 on the step that succeeds
+    assert bad.success_rate <= 0.2 and bad.mean_length == 300
+
+
+def test_plot_writes_png(tmp_path):
+    env = xmorph.make_maze_env("point", "medium")
+    result = evaluate_policy(make_expert("point", env, seed=0), env, episodes=3, progress=False)
+    png = plot_trajectories(env.unwrapped.maze_spec, result.trajectories, tmp_path / "t.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_saved_policy_checkpoint_reloads_identically(tmp_path):
+    env = xmorph.make_maze_env("ant", "umaze")
+    torch_policy = GaussianMLPPolicy(obs_dim=31, act_dim=8, hidden=(32, 32), cell_size=4.0)
+    path = save_policy(torch_policy, tmp_path / "policy.pt")
+    policy = load_policy(path)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(policy(obs), torch_policy.act(obs))
+    result = evaluate_policy(policy, env, episodes=2, progress=False)
+    assert result.episodes == 2

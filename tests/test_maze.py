@@ -1,0 +1,60 @@
+import re
+
+import numpy as np
+import pytest
+
+import xmorph
+from xmorph.errors import SpecError, XmorphError
+from xmorph.maze import get_maze
+
+
+def test_builtins_listed():
+    assert {"umaze", "medium", "large"} <= set(xmorph.list_mazes())
+
+
+def test_umaze_start_and_goal_at_the_two_ends():
+    maze = get_maze("umaze")
+    assert maze.start_cells == [(1, 1)] and maze.goal_cells == [(3, 1)]
+    assert maze.shortest_path((1, 1), (3, 1)) == [(1, 1), (1, 2), (1, 3), (2, 3), (3, 3), (3, 2), (3, 1)]
+
+
+@pytest.mark.parametrize("name", ["umaze", "medium", "large"])
+def test_cell_centre_and_cell_of_are_inverse(name):
+    maze = get_maze(name)
+    for cell in maze.free_cells:
+        assert maze.cell_of(maze.cell_center(cell)) == cell
+        assert maze.cell_of(maze.cell_center(cell) + 0.49) == cell
+
+
+def test_cell_centre_matches_gymnasium_robotics_layout():
+    from gymnasium_robotics.envs.maze.maze_v4 import Maze as GRMaze
+
+    maze = get_maze("medium")
+    gr = GRMaze(maze.gym_map(), maze_size_scaling=4.0, maze_height=0.5)
+    for cell in maze.free_cells:
+        np.testing.assert_allclose(4.0 * maze.cell_center(cell), gr.cell_rowcol_to_xy(np.array(cell)))
+
+
+def test_register_maze_in_python_registers_env_ids():
+    xmorph.register_maze(name="t_corridor", map=[[1, 1, 1, 1], [1, "r", "g", 1], [1, 1, 1, 1]],
+                         max_episode_steps={"default": 50})
+    env = xmorph.make_maze_env("point", "t_corridor")
+    assert env.spec.id == "xmorph/PointMaze-TCorridor-v0" and env.spec.max_episode_steps == 50
+    env.close()
+
+
+@pytest.mark.parametrize("grid, problem", [
+    ([[1, 1], [1]], "row 1"),
+    ([[1, 1], [1, 7]], "cell (1, 1)"),
+    ([[1, 1], [1, 1]], "no free cell"),
+    ([[1, 1, 1, 1, 1], [1, "r", 1, "g", 1], [1, 1, 1, 1, 1]], "no goal cell can be reached"),
+])
+def test_bad_maps_are_rejected_with_the_field(grid, problem):
+    with pytest.raises(SpecError, match=re.escape(problem)) as err:
+        xmorph.register_maze(name="t_bad", map=grid)
+    assert "'map'" in str(err.value)
+
+
+def test_unknown_maze_lists_known():
+    with pytest.raises(XmorphError, match="registered mazes: large, medium.*umaze"):
+        get_maze("labyrinth")

@@ -1,0 +1,165 @@
+import mujoco
+import numpy as np
+import pytest
+
+import xmorph
+from xmorph.errors import SpecError, XmorphError
+from xmorph.morphology import MJCFCompileError, Morphology, get_morphology, load_morphology_dir
+
+DATA = __import__("pathlib").Path(__file__).parent / "data"
+
+
+def _ids(model, kind, names):
+    return [mujoco.mj_name2id(model, kind, n) for n in names]
+
+
+def test_builtins_listed():
+    assert {"point", "ant"} <= set(xmorph.list_morphologies())
+    ant = get_morphology("ant")
+    assert ant.frame_skip == 5 and ant.maze_cell_size == 4.0
+    assert ant.compile().nu == 8
+    assert abs(ant.control_dt - 0.05) < 1e-12 and abs(get_morphology("point").control_dt - 0.01) < 1e-12
+
+
+def test_density_and_gear_modifiers_change_compiled_model():
+    base = get_morphology("ant").compile()
+    heavy = xmorph.register_morphology(name="t_heavy_ant", base="ant", modify={"density": 2.0, "gear": 2.0})
+    model = heavy.compile()
+    np.testing.assert_allclose(model.body_mass, 2.0 * base.body_mass, rtol=1e-6)
+    np.testing.assert_allclose(model.actuator_gear[:, 0], 2.0 * base.actuator_gear[:, 0])
+    np.testing.assert_allclose(model.geom_size, base.geom_size)  # shape untouched
+
+
+def test_per_body_mass_and_per_joint_gear():
+    base = get_morphology("ant").compile()
+    m = xmorph.register_morphology(name="t_partial_ant", base="ant",
+                                   modify={"mass": {"front_left_leg": 3.0}, "gear": {"hip_1": 0.5}}).compile()
+    leg_bodies = ["front_left_leg", "aux_1"]
+    for b in _ids(m, mujoco.mjtObj.mjOBJ_BODY, leg_bodies):
+        assert m.body_mass[b] == pytest.approx(3.0 * base.body_mass[b])
+    torso = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "torso")
+    assert m.body_mass[torso] == pytest.approx(base.body_mass[torso])
+    hip1 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "hip_1")
+    for a in range(m.nu):
+        expected = 0.5 if m.actuator_trnid[a, 0] == hip1 else 1.0
+        assert m.actuator_gear[a, 0] == pytest.approx(expected * base.actuator_gear[a, 0])
+
+
+def test_limb_length_scales_the_whole_leg_and_keeps_radius():
+    base = get_morphology("ant").compile()
+    m = xmorph.register_morphology(name="t_short_front", base="ant",
+                                   modify={"length": {"front_left_leg": 0.75}}).compile()
+    leg = _ids(m, mujoco.mjtObj.mjOBJ_GEOM, ["aux_1_geom", "left_leg_geom", "left_ankle_geom"])
+    other = _ids(m, mujoco.mjtObj.mjOBJ_GEOM, ["aux_2_geom", "right_ankle_geom"])
+    for g in leg:
+        assert m.geom_size[g, 1] == pytest.approx(0.75 * base.geom_size[g, 1])  # capsule half-length
+        assert m.geom_size[g, 0] == pytest.approx(base.geom_size[g, 0])  # radius kept
+    for g in other:
+        assert m.geom_size[g, 1] == pytest.approx(base.geom_size[g, 1])
+    aux1 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "aux_1")
+    np.testing.assert_allclose(m.body_pos[aux1], 0.75 * base.body_pos[aux1])
+    assert m.body_mass[aux1] < base.body_mass[aux1]  # shorter capsule, same density: lighter
+
+
+def test_segment_length_scales_one_body_only():
+    base = get_morphology("ant").compile()
+    m = xmorph.register_morphology(name="t_seg", base="ant",
+                                   modify={"segment_length": {"aux_1": 2.0}}).compile()
+    g_own, g_child = _ids(m, mujoco.mjtObj.mjOBJ_GEOM, ["left_leg_geom", "left_ankle_geom"])
+    assert m.geom_size[g_own, 1] == pytest.approx(2.0 * base.geom_size[g_own, 1])
+    assert m.geom_size[g_child, 1] == pytest.approx(base.geom_size[g_child, 1])
+
+
+def test_user_yaml_long_leg_ant_loads_builds_and_runs(tmp_path, monkeypatch):
+    load_morphology_dir(DATA)
+    morph = get_morphology("long_leg_ant")
+    base = get_morphology("ant").compile()
+    model = morph.compile()
+    ankle = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "left_ankle_geom")
+    assert model.geom_size[ankle, 1] == pytest.approx(1.3 * base.geom_size[ankle, 1])
+    env = xmorph.make_maze_env("long_leg_ant", "umaze")
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        obs, *_ = env.step(env.action_space.sample())
+    assert obs["observation"].shape == (27,)
+    assert env.spec.id == "xmorph/LongLegAntMaze-UMaze-v0"
+    env.close()
+
+
+def test_morphology_path_env_var(tmp_path, monkeypatch):
+    (tmp_path / "wide.yaml").write_text("name: t_envvar_ant\nbase: ant\nmodify: {density: 1.5}\n")
+    import xmorph.morphology as mm
+
+    monkeypatch.setenv(mm.PATH_ENV_VAR, str(tmp_path))
+    assert "t_envvar_ant" in xmorph.list_morphologies()
+
+
+def test_modifiers_compose_through_bases():
+    xmorph.register_morphology(name="t_heavy", base="ant", modify={"density": 2.0})
+    heavier = xmorph.register_morphology(name="t_heavier", base="t_heavy", modify={"density": 1.5})
+    base = get_morphology("ant").compile()
+    np.testing.assert_allclose(heavier.compile().body_mass, 3.0 * base.body_mass, rtol=1e-6)
+
+
+def test_user_mjcf_body_runs_with_generic_env(tmp_path):
+    (tmp_path / "sled.xml").write_text("""
+<mujoco model="sled">
+  <option timestep="0.01"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="20 20 0.1"/>
+    <body name="sled" pos="0 0 0.1">
+      <joint name="x" type="slide" axis="1 0 0"/><joint name="y" type="slide" axis="0 1 0"/>
+      <geom type="box" size="0.1 0.1 0.05" density="500"/>
+    </body>
+  </worldbody>
+  <actuator><motor joint="x" gear="20" ctrlrange="-1 1"/><motor joint="y" gear="20" ctrlrange="-1 1"/></actuator>
+</mujoco>""")
+    (tmp_path / "sled.yaml").write_text("name: t_sled\nmjcf: sled.xml\nframe_skip: 2\nmaze: {cell_size: 1.0}\n")
+    load_morphology_dir(tmp_path)
+    env = xmorph.make_maze_env("t_sled", "umaze")
+    obs, _ = env.reset(seed=1)
+    assert obs["observation"].shape == (4,)  # qpos (2) + qvel (2)
+    start = obs["achieved_goal"].copy()
+    for _ in range(30):
+        obs, *_ = env.step(np.array([1.0, 0.0]))
+    assert obs["achieved_goal"][0] > start[0] + 0.05
+    env.close()
+
+
+@pytest.mark.parametrize("text, field", [
+    ("name: t_bad\nbase: ant\nmodify: {density: -1}\n", "modify.density"),
+    ("name: t_bad\nbase: ant\nmodify: {stretch: 2}\n", "modify.stretch"),
+    ("name: t_bad\nbase: ant\nmodify: {length: {no_such_leg: 2}}\n", "modify.length.no_such_leg"),
+    ("name: t_bad\nbase: ant\nframe_skip: zero\n", "frame_skip"),
+    ("name: t_bad\nbase: ant\ncolour: red\n", "colour"),
+    ("name: t_bad\nbase: nonexistent\n", "base"),
+    ("name: t_bad\nmjcf: missing.xml\n", "mjcf"),
+    ("description: no name\n", "name"),
+])
+def test_malformed_yaml_names_file_and_field(tmp_path, text, field):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(SpecError) as err:
+        xmorph.register_morphology(path).compile()
+    assert str(path) in str(err.value) and f"'{field}'" in str(err.value)
+
+
+def test_invalid_yaml_syntax_names_file(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: [unclosed\n")
+    with pytest.raises(XmorphError, match="broken.yaml"):
+        xmorph.register_morphology(path)
+
+
+def test_mjcf_that_does_not_compile_says_so(tmp_path):
+    (tmp_path / "bad.xml").write_text('<mujoco><worldbody><body><geom type="capsule" size="0.1"/>'
+                                      '<joint type="hinge" name="j" range="1 0" limited="true"/></body>'
+                                      '</worldbody><actuator><motor joint="nope"/></actuator></mujoco>')
+    morph = Morphology(name="t_broken", mjcf=str(tmp_path / "bad.xml"))
+    with pytest.raises(MJCFCompileError, match="does not compile"):
+        morph.compile()
+
+
+def test_unknown_morphology_lists_known():
+    with pytest.raises(XmorphError, match="registered morphologies: .*ant.*point"):
+        get_morphology("octopus")

@@ -1,0 +1,201 @@
+"""The `xmorph` command line: train, evaluate, demos, morphologies, mazes.
+
+Bad input (an unknown name, a malformed YAML, an MJCF that does not compile, a dataset that does not fit) gets
+one line on stderr and exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+RUNS_DIR = "runs"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="xmorph", description="Cross-morphology imitation learning (SAIL).")
+    parser.add_argument("--morphology-dir", action="append", default=[], metavar="DIR",
+                        help="also load morphology YAMLs from DIR (repeatable; or set $XMORPH_MORPHOLOGY_PATH)")
+    parser.add_argument("--maze-dir", action="append", default=[], metavar="DIR",
+                        help="also load maze YAMLs from DIR (repeatable; or set $XMORPH_MAZE_PATH)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("train", help="train an imitator from an expert's demonstrations")
+    p.add_argument("--expert", default="point", help="the demonstrating morphology (default: point)")
+    p.add_argument("--imitator", default="ant", help="the imitating morphology (default: ant)")
+    p.add_argument("--maze", default="umaze", help="maze name (default: umaze)")
+    p.add_argument("--demos", default=None, help="a Minari dataset (folder or id); default: generate them")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="success rate of a run, a checkpoint or a scripted policy")
+    p.add_argument("policy", metavar="RUN_OR_POLICY",
+                   help="a run folder, a checkpoint (.pt), 'expert:point' or 'random'")
+    p.add_argument("--morphology", default=None, help="the body (default: the run's imitator, or point)")
+    p.add_argument("--maze", default=None, help="the maze (default: the run's maze, or umaze)")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--seed", type=int, default=10_000, help="first evaluation seed (default: 10000)")
+    p.add_argument("--out", default=None, help="output folder (default: the run folder, or runs/eval-...)")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("demos", help="record expert demonstrations as a Minari dataset")
+    p.add_argument("--expert", default="point", help="the scripted expert / its morphology (default: point)")
+    p.add_argument("--maze", default="umaze")
+    p.add_argument("-n", "--episodes", type=int, default=50, help="successful episodes to record")
+    p.add_argument("--out", required=True, help="folder to write the Minari dataset into")
+    p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian action noise (default: 0.1)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--dataset-id", default=None, help="Minari id (default: xmorph/<expert>-<maze>-v0)")
+    p.set_defaults(func=cmd_demos)
+
+    for kind in ("morphologies", "mazes"):
+        p = sub.add_parser(kind, help=f"list or show registered {kind}")
+        s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+        s.add_parser("list", help=f"list registered {kind}")
+        show = s.add_parser("show", help="show one in full")
+        show.add_argument("name")
+        p.set_defaults(func=cmd_morphologies if kind == "morphologies" else cmd_mazes)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from xmorph.errors import XmorphError
+
+    try:
+        _load_user_dirs(args)
+        return int(args.func(args) or 0)
+    except XmorphError as exc:
+        print(f"xmorph: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("xmorph: interrupted", file=sys.stderr)
+        return 130
+
+
+def _load_user_dirs(args: argparse.Namespace) -> None:
+    from xmorph.maze import load_maze_dir
+    from xmorph.morphology import load_morphology_dir
+
+    for d in args.morphology_dir:
+        load_morphology_dir(d)
+    for d in args.maze_dir:
+        load_maze_dir(d)
+
+
+# ---- commands --------------------------------------------------------------------------------------------------
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    import xmorph
+    from xmorph.errors import XmorphError
+
+    xmorph.get_morphology(args.expert)
+    xmorph.get_morphology(args.imitator)
+    xmorph.get_maze(args.maze)
+    raise XmorphError(f"training ({args.expert} -> {args.imitator} in {args.maze}) is not available in this "
+                      "version yet: the SAIL trainer is being built (see the issue tracker); nothing was run")
+
+
+def cmd_demos(args: argparse.Namespace) -> int:
+    import xmorph
+    from xmorph.demos import collect_demonstrations, save_minari
+    from xmorph.experts import make_expert
+
+    if args.episodes < 1:
+        from xmorph.errors import XmorphError
+
+        raise XmorphError("-n must be at least 1")
+    env = xmorph.make_maze_env(args.expert, args.maze)
+    expert = make_expert(args.expert, env, noise=args.noise, seed=args.seed)
+    demos = collect_demonstrations(env, expert, args.episodes, seed=args.seed)
+    dataset_id = args.dataset_id or f"xmorph/{args.expert}-{args.maze}-v0"
+    folder = save_minari(demos, dataset_id, env, args.out,
+                         description=f"{args.episodes} scripted {args.expert} demonstrations in {args.maze}, "
+                                     f"action noise {args.noise}, seeds from {args.seed}")
+    lengths = [len(d) for d in demos]
+    stats = {"dataset_id": dataset_id, "path": str(folder), "expert": args.expert, "maze": args.maze,
+             "episodes": len(demos), "noise": args.noise, "seed": args.seed,
+             "mean_length": sum(lengths) / len(lengths), "steps": sum(lengths)}
+    (folder / "xmorph_demos.yaml").write_text(yaml.safe_dump(stats, sort_keys=False))
+    print(f"wrote {len(demos)} demonstrations ({stats['steps']} steps, mean length {stats['mean_length']:.1f}) "
+          f"to {folder} as Minari dataset {dataset_id!r}")
+    env.close()
+    return 0
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    import xmorph
+    from xmorph.evaluate import evaluate_policy, plot_trajectories
+    from xmorph.errors import XmorphError
+    from xmorph.policy import load_policy
+    from xmorph.runs import Run, default_run_name
+
+    if args.episodes < 1:
+        raise XmorphError("--episodes must be at least 1")
+    run_dir = Path(args.policy) if Path(args.policy).is_dir() else None
+    run_config: dict[str, Any] = {}
+    if run_dir is not None and (run_dir / "config.yaml").is_file():
+        run_config = yaml.safe_load((run_dir / "config.yaml").read_text()) or {}
+    default_body = args.policy.split(":", 1)[1] if args.policy.startswith("expert:") else "point"
+    morphology = args.morphology or run_config.get("imitator") or run_config.get("morphology") or default_body
+    maze = args.maze or run_config.get("maze") or "umaze"
+    env = xmorph.make_maze_env(morphology, maze)
+    policy = load_policy(args.policy, env=env, seed=args.seed)
+    result = evaluate_policy(policy, env, episodes=args.episodes, seed=args.seed)
+    env.close()
+
+    config = {"command": "evaluate", "policy": args.policy, "morphology": morphology, "maze": maze,
+              "episodes": args.episodes, "seed": args.seed}
+    if args.out:
+        out = Run(args.out, config, resume=Path(args.out, "config.yaml").is_file())
+    elif run_dir is not None:
+        out = Run(run_dir, run_config, resume=True) if run_config else Run(run_dir, config, resume=True)
+    else:
+        safe = args.policy.replace(":", "-").replace("/", "-")
+        out = Run(Path(RUNS_DIR) / default_run_name("eval", safe, morphology, maze), config)
+    report = {**config, **result.to_dict()}
+    out.write_json("evaluation.json", report)
+    out.log(0, **{f"eval/{k}": v for k, v in result.to_dict().items()
+                  if isinstance(v, (int, float)) and v is not None})
+    picture = plot_trajectories(xmorph.get_maze(maze), result.trajectories, out.path / "trajectories.png",
+                                title=f"{args.policy} ({morphology}) in {maze}: success {result.success_rate:.2f}")
+    out.close()
+    print(result.summary())
+    print(f"wrote {out.path / 'evaluation.json'} and {picture}")
+    return 0
+
+
+def cmd_morphologies(args: argparse.Namespace) -> int:
+    import xmorph
+
+    if args.action == "list":
+        for name in xmorph.list_morphologies():
+            m = xmorph.get_morphology(name)
+            print(f"{name:<16} {m.description}")
+    else:
+        print(yaml.safe_dump(xmorph.get_morphology(args.name).summary(), sort_keys=False).rstrip())
+    return 0
+
+
+def cmd_mazes(args: argparse.Namespace) -> int:
+    import xmorph
+
+    if args.action == "list":
+        for name in xmorph.list_mazes():
+            z = xmorph.get_maze(name)
+            print(f"{name:<10} {z.shape[0]}x{z.shape[1]}  {z.description}")
+    else:
+        summary = xmorph.get_maze(args.name).summary()
+        grid = summary.pop("map")
+        print(yaml.safe_dump(summary, sort_keys=False).rstrip())
+        print("map: |\n" + "\n".join("  " + row for row in grid.splitlines()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

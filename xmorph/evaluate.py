@@ -1,0 +1,133 @@
+"""Evaluation: success rate with a 95% Wilson interval, goal-cell rate, returns, steps to goal, and a picture of
+the trajectories over the maze map. `evaluate_policy` serves both `xmorph evaluate` and training-time evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm.auto import tqdm
+
+from xmorph.demos import Trajectory, rollout
+from xmorph.maze import Maze
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The Wilson score interval for a binomial proportion (95% by default); sound at 0 and n successes."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclass
+class EvalResult:
+    episodes: int
+    successes: int
+    success_rate: float
+    success_ci95: tuple[float, float]
+    goal_cell_rate: float
+    mean_return: float
+    std_return: float
+    mean_steps_to_goal: float | None
+    """Mean steps until first within 0.45 m of the goal, over the successful episodes (None if none)."""
+    mean_length: float
+    flip_rate: float
+    seed: int
+    trajectories: list[Trajectory] = field(default_factory=list, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("trajectories")
+        d["success_ci95"] = list(self.success_ci95)
+        return d
+
+    def summary(self) -> str:
+        lo, hi = self.success_ci95
+        steps = "n/a" if self.mean_steps_to_goal is None else f"{self.mean_steps_to_goal:.1f}"
+        return (f"success {self.success_rate:.3f} (95% CI {lo:.3f}-{hi:.3f}, {self.successes}/{self.episodes})  "
+                f"goal cell {self.goal_cell_rate:.3f}  return {self.mean_return:.3f} +- {self.std_return:.3f}  "
+                f"steps to goal {steps}  flipped {self.flip_rate:.3f}")
+
+
+def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: gym.Env, episodes: int = 100,
+                    seed: int = 10_000, progress: bool = True, keep_trajectories: bool = True) -> EvalResult:
+    """Run `episodes` episodes seeded ``seed, seed+1, ...`` and summarise them.
+
+    Evaluation seeds default to 10 000 and up so that they do not coincide with demonstration seeds (0 and up).
+    """
+    trajectories: list[Trajectory] = []
+    returns, lengths, to_goal, cell, flips = [], [], [], [], []
+    for k in tqdm(range(episodes), desc="evaluate", unit="ep", disable=not progress, leave=False):
+        traj = rollout(env, policy, seed=seed + k)
+        returns.append(float(traj.rewards.sum()))
+        lengths.append(len(traj))
+        cell.append(bool(traj.goal_cell_reached.any()))
+        flips.append(traj.flipped)
+        if traj.succeeded:
+            to_goal.append(int(np.argmax(traj.success)))
+        if keep_trajectories:
+            trajectories.append(traj)
+    successes = len(to_goal)
+    return EvalResult(
+        episodes=episodes,
+        successes=successes,
+        success_rate=successes / max(episodes, 1),
+        success_ci95=wilson_interval(successes, episodes),
+        goal_cell_rate=float(np.mean(cell)) if cell else 0.0,
+        mean_return=float(np.mean(returns)) if returns else 0.0,
+        std_return=float(np.std(returns)) if returns else 0.0,
+        mean_steps_to_goal=float(np.mean(to_goal)) if to_goal else None,
+        mean_length=float(np.mean(lengths)) if lengths else 0.0,
+        flip_rate=float(np.mean(flips)) if flips else 0.0,
+        seed=seed,
+        trajectories=trajectories,
+    )
+
+
+def plot_trajectories(maze: Maze, trajectories: list[Trajectory], path: str | os.PathLike,
+                      title: str = "") -> Path:
+    """Draw goal-space trajectories over the maze map (walls grey; green successes, red failures)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle, Rectangle
+
+    rows, cols = maze.shape
+    fig, ax = plt.subplots(figsize=(max(3.0, cols * 0.7), max(3.0, rows * 0.7)), dpi=120)
+    for i in range(rows):
+        for j in range(cols):
+            if maze.map[i][j] == 1:
+                x, y = maze.cell_center((i, j))
+                ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, color="0.55", lw=0))
+    for traj in trajectories:
+        colour = "tab:green" if traj.succeeded else "tab:red"
+        ax.plot(traj.positions[:, 0], traj.positions[:, 1], color=colour, alpha=0.35, lw=1)
+        ax.plot(*traj.positions[0], "o", color="tab:blue", ms=2.5, alpha=0.6)
+    for traj in trajectories[:1]:  # the goal region of the first episode (goals vary by the position noise)
+        ax.add_patch(Circle(traj.desired_goals[0] / traj.cell_size, 0.45 / traj.cell_size, color="gold",
+                            alpha=0.6))
+    ax.set_xlim(-cols / 2, cols / 2)
+    ax.set_ylim(-rows / 2, rows / 2)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (cells)")
+    ax.set_ylabel("y (cells)")
+    n_ok = sum(t.succeeded for t in trajectories)
+    ax.set_title(title or f"{maze.name}: {n_ok}/{len(trajectories)} reached the goal", fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

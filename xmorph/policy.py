@@ -1,0 +1,129 @@
+"""Policies as xmorph runs and evaluates them: ``policy(obs_dict) -> action``.
+
+A policy is anything callable on a MazeEnv observation dict (the scripted expert, a random policy, a trained
+network). Trained policies are saved as a checkpoint entry ``{"class": "module:Class", "kwargs": {...},
+"state_dict": {...}}`` so that `load_policy` can rebuild them from a run folder or a ``.pt`` file without
+knowing in advance which algorithm made them.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from xmorph.errors import XmorphError
+from xmorph.morphology import import_object
+
+
+class Policy(Protocol):
+    def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray: ...
+
+
+class RandomPolicy:
+    """Uniform random actions (a baseline and a smoke test)."""
+
+    def __init__(self, action_space: gym.spaces.Box, seed: int | None = None):
+        self.space = action_space
+        self.rng = np.random.default_rng(seed)
+
+    def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return self.rng.uniform(self.space.low, self.space.high).astype(np.float64)
+
+
+def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
+    """The network input for a maze: the body's observation, then position and goal in cell units."""
+    return np.concatenate([obs["observation"], obs["achieved_goal"] / cell_size, obs["desired_goal"] / cell_size])
+
+
+class GaussianMLPPolicy(nn.Module):
+    """A diagonal-Gaussian MLP policy on flattened maze observations; `act` picks the mean action."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256), cell_size: float = 1.0,
+                 init_log_std: float = -0.5):
+        super().__init__()
+        self.kwargs = {"obs_dim": obs_dim, "act_dim": act_dim, "hidden": tuple(hidden), "cell_size": cell_size,
+                       "init_log_std": init_log_std}
+        layers: list[nn.Module] = []
+        last = obs_dim
+        for width in hidden:
+            layers += [nn.Linear(last, width), nn.Tanh()]
+            last = width
+        layers.append(nn.Linear(last, act_dim))
+        self.mean = nn.Sequential(*layers)
+        self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
+        self.cell_size = cell_size
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.mean(x), self.log_std.expand(x.shape[:-1] + self.log_std.shape)
+
+    @torch.no_grad()
+    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        x = torch.as_tensor(flatten_goal_obs(obs, self.cell_size), dtype=torch.float32)
+        return np.clip(self.mean(x).numpy().astype(np.float64), -1.0, 1.0)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Checkpoint entries
+# --------------------------------------------------------------------------------------------------------------
+
+
+def policy_entry(policy: nn.Module) -> dict[str, Any]:
+    """The checkpoint entry that `load_policy` rebuilds `policy` from."""
+    cls = type(policy)
+    return {"class": f"{cls.__module__}:{cls.__qualname__}", "kwargs": dict(policy.kwargs),
+            "state_dict": policy.state_dict()}
+
+
+def policy_from_entry(entry: dict[str, Any]) -> nn.Module:
+    cls = import_object(entry["class"], "policy checkpoint")
+    policy = cls(**entry["kwargs"])
+    policy.load_state_dict(entry["state_dict"])
+    policy.eval()
+    return policy
+
+
+def save_policy(policy: nn.Module, path: str | os.PathLike) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save({"policy": policy_entry(policy)}, tmp)
+    os.replace(tmp, path)  # never leave a half-written checkpoint behind
+    return path
+
+
+def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int | None = None) -> Policy:
+    """A policy from ``expert:NAME``, ``random``, a checkpoint file, or a run folder (its latest checkpoint)."""
+    text = str(spec)
+    if text.startswith("expert:"):
+        if env is None:
+            raise XmorphError("an expert policy needs the env it acts in")
+        from xmorph.experts import make_expert
+
+        return make_expert(text.split(":", 1)[1], env, seed=seed)
+    if text == "random":
+        if env is None:
+            raise XmorphError("a random policy needs the env it acts in")
+        return RandomPolicy(env.action_space, seed=seed)
+    path = Path(text)
+    if path.is_dir():
+        from xmorph.runs import latest_checkpoint
+
+        ckpt = latest_checkpoint(path)
+        if ckpt is None:
+            raise XmorphError(f"run folder {path} has no checkpoint (looked in {path / 'checkpoints'})")
+        path = ckpt
+    if not path.is_file():
+        raise XmorphError(f"no policy {text!r}: not 'expert:NAME', 'random', a checkpoint file or a run folder")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:
+        raise XmorphError(f"{path}: not a readable checkpoint ({exc})") from None
+    if not isinstance(blob, dict) or "policy" not in blob:
+        raise XmorphError(f"{path}: checkpoint has no 'policy' entry")
+    return policy_from_entry(blob["policy"]).act
