@@ -52,13 +52,23 @@ class Trajectory:
     @property
     def states(self) -> np.ndarray:
         """The body's full state over time: x, y (metres) followed by the rest of the observation."""
-        if self.goal_in_observation:
-            return self.observations
-        return np.concatenate([self.achieved_goals, self.observations], axis=1)
+        return body_states(self.observations, self.achieved_goals, self.goal_in_observation)
+
+    def policy_inputs(self) -> np.ndarray:
+        """What a maze policy sees at each step (see `xmorph.policy.flatten_goal_obs`)."""
+        from xmorph.policy import flatten_goal_obs
+
+        return flatten_goal_obs({"observation": self.observations, "achieved_goal": self.achieved_goals,
+                                 "desired_goal": self.desired_goals}, self.cell_size)
 
     @property
     def succeeded(self) -> bool:
         return bool(self.success.any())
+
+
+def body_states(observation: np.ndarray, achieved_goal: np.ndarray, goal_in_observation: bool) -> np.ndarray:
+    """x, y (metres) then the rest of the body's observation, for one observation or a batch."""
+    return observation if goal_in_observation else np.concatenate([achieved_goal, observation], axis=-1)
 
 
 # --------------------------------------------------------------------------------------------------------------

@@ -37,35 +37,39 @@ class RandomPolicy:
 
 
 def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
-    """The network input for a maze: the body's observation, then position and goal in cell units."""
-    return np.concatenate([obs["observation"], obs["achieved_goal"] / cell_size, obs["desired_goal"] / cell_size])
+    """The network input for a maze: the body's observation, then position and goal in cell units.
+    Works on one observation or on stacked batches."""
+    return np.concatenate([obs["observation"], obs["achieved_goal"] / cell_size, obs["desired_goal"] / cell_size],
+                          axis=-1)
 
 
 class GaussianMLPPolicy(nn.Module):
-    """A diagonal-Gaussian MLP policy on flattened maze observations; `act` picks the mean action."""
+    """A diagonal-Gaussian MLP policy on flattened maze observations; `act` picks the mean action.
+
+    Inputs are normalised by statistics fit once (on expert observations) and saved with the weights; the
+    log standard deviation is a state-independent parameter.
+    """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256), cell_size: float = 1.0,
-                 init_log_std: float = -0.5):
+                 init_log_std: float = -0.5, activation: str = "tanh"):
         super().__init__()
+        from xmorph.sail.nets import Normalizer, mlp
+
         self.kwargs = {"obs_dim": obs_dim, "act_dim": act_dim, "hidden": tuple(hidden), "cell_size": cell_size,
-                       "init_log_std": init_log_std}
-        layers: list[nn.Module] = []
-        last = obs_dim
-        for width in hidden:
-            layers += [nn.Linear(last, width), nn.Tanh()]
-            last = width
-        layers.append(nn.Linear(last, act_dim))
-        self.mean = nn.Sequential(*layers)
+                       "init_log_std": init_log_std, "activation": activation}
+        act = {"tanh": nn.Tanh, "relu": nn.ReLU}[activation]
+        self.normalizer = Normalizer(obs_dim)
+        self.mean = mlp(obs_dim, act_dim, hidden, act)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
         self.cell_size = cell_size
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.mean(x), self.log_std.expand(x.shape[:-1] + self.log_std.shape)
+        return self.mean(self.normalizer(x)), self.log_std.expand(x.shape[:-1] + self.log_std.shape)
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         x = torch.as_tensor(flatten_goal_obs(obs, self.cell_size), dtype=torch.float32)
-        return np.clip(self.mean(x).numpy().astype(np.float64), -1.0, 1.0)
+        return np.clip(self.forward(x)[0].numpy().astype(np.float64), -1.0, 1.0)
 
 
 # --------------------------------------------------------------------------------------------------------------

@@ -1,0 +1,121 @@
+"""PPO with a KL prior (Section 4.4): maximise L_clip - lambda * KL(pi(.|s) || p_a(.|s)).
+
+The KL between the diagonal-Gaussian policy and the Gaussian action prior is taken in closed form. Advantages
+come from GAE; an episode cut by the time limit (or by the end of the rollout) bootstraps from the value of its
+real next state, and only a true termination (success, a fall) has no future (the authors bootstrap timeouts from
+the next episode's first state).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from xmorph.policy import GaussianMLPPolicy
+from xmorph.sail.nets import mlp
+
+
+def gaussian_kl(mean_p: torch.Tensor, std_p: torch.Tensor, mean_q: torch.Tensor, std_q: torch.Tensor) -> torch.Tensor:
+    """KL(N(mean_p, std_p^2) || N(mean_q, std_q^2)) summed over the last (action) dimension."""
+    var_p, var_q = std_p.pow(2), std_q.pow(2)
+    kl = torch.log(std_q / std_p) + (var_p + (mean_p - mean_q).pow(2)) / (2.0 * var_q) - 0.5
+    return kl.sum(-1)
+
+
+def gaussian_log_prob(actions: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    z = (actions - mean) / log_std.exp()
+    return (-0.5 * z.pow(2) - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
+
+
+def gae(rewards: np.ndarray, values: np.ndarray, next_values: np.ndarray, terminated: np.ndarray,
+        episode_end: np.ndarray, gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimation over one rollout.
+
+    `next_values[t]` is V(s_t+1) of the step's own next state, also when the episode was cut there
+    (`episode_end` without `terminated`), so truncated episodes bootstrap correctly.
+    """
+    adv = np.zeros_like(rewards)
+    last = 0.0
+    for t in reversed(range(len(rewards))):
+        delta = rewards[t] + gamma * next_values[t] * (1.0 - terminated[t]) - values[t]
+        last = delta + gamma * lam * (1.0 - episode_end[t]) * last
+        adv[t] = last
+    return adv, adv + values
+
+
+@dataclass
+class PPOConfig:
+    lr: float = 3e-4
+    epochs: int = 10
+    minibatch_size: int = 128
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    kl_coef: float = 1.0
+    """lambda in Eq. 7: the weight of KL(pi || prior); 0 switches the prior off."""
+
+
+class ActorCritic(nn.Module):
+    """The policy (a `GaussianMLPPolicy`, saved and evaluated on its own) and a value network."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256, 256), cell_size: float = 1.0,
+                 init_log_std: float = float(np.log(0.1))):
+        super().__init__()
+        self.policy = GaussianMLPPolicy(obs_dim, act_dim, hidden=hidden, cell_size=cell_size,
+                                        init_log_std=init_log_std, activation="relu")
+        self.value = mlp(obs_dim, 1, hidden)
+
+    def v(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.value(self.policy.normalizer(obs)).squeeze(-1)
+
+
+@dataclass
+class Batch:
+    obs: torch.Tensor
+    actions: torch.Tensor
+    log_probs: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+    prior_mean: torch.Tensor
+    prior_std: torch.Tensor
+
+
+def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, cfg: PPOConfig,
+               gen: torch.Generator, update_policy: bool = True) -> dict[str, float]:
+    """Clipped surrogate - kl_coef * KL(pi || prior) and a value loss, over `epochs` passes of minibatches.
+
+    With ``update_policy=False`` only the value network learns (the warm-up of the first iterations).
+    """
+    n = len(batch.obs)
+    stats = {"policy_loss": 0.0, "value_loss": 0.0, "kl_prior": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
+    count = 0
+    for _ in range(cfg.epochs):
+        for idx in torch.randperm(n, generator=gen).split(cfg.minibatch_size):
+            obs = batch.obs[idx]
+            mean, log_std = ac.policy(obs)
+            log_prob = gaussian_log_prob(batch.actions[idx], mean, log_std)
+            ratio = (log_prob - batch.log_probs[idx]).exp()
+            adv = batch.advantages[idx]
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(idx) > 1 else adv
+            surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
+            kl_prior = gaussian_kl(mean, log_std.exp(), batch.prior_mean[idx], batch.prior_std[idx]).mean()
+            value_loss = (ac.v(obs) - batch.returns[idx]).pow(2).mean()
+            policy_loss = -surrogate + cfg.kl_coef * kl_prior
+            loss = cfg.value_coef * value_loss + (policy_loss if update_policy else 0.0)
+            optimizer.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(ac.parameters(), cfg.max_grad_norm)
+            optimizer.step()
+            with torch.no_grad():
+                stats["policy_loss"] += float(policy_loss)
+                stats["value_loss"] += float(value_loss)
+                stats["kl_prior"] += float(kl_prior)
+                stats["approx_kl"] += float((ratio - 1 - ratio.log()).mean())
+                stats["clip_frac"] += float(((ratio - 1).abs() > cfg.clip).float().mean())
+            count += 1
+    return {k: v / max(count, 1) for k, v in stats.items()}

@@ -1,0 +1,448 @@
+"""The SAIL trainer: Algorithm 1 of the paper, top to bottom.
+
+    pre-train the inverse dynamics g   (exploration transitions; plus demonstrations if the body is the same)
+    pre-train the state predictor f    (expert state sequences)  -> action prior N(g(s, f(s)), sigma^2)
+    pre-train the policy on the prior  (mean and log-std)        -> "init"
+    for each iteration:
+        collect 2048 steps with the stochastic policy
+        train the Wasserstein critic on expert vs imitator states, relabel the rewards
+        update g from a replay of the imitator's transitions
+        PPO update with the KL prior (policy frozen while the value net warms up)
+
+Every iteration draws its randomness from (seed, iteration) alone and the whole state is checkpointed, so a run
+killed and resumed gives the same result as one that was never interrupted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from xmorph.demos import Trajectory, body_states, collect_demonstrations, load_demos
+from xmorph.errors import XmorphError
+from xmorph.evaluate import evaluate_policy
+from xmorph.experts import make_expert
+from xmorph.policy import flatten_goal_obs, policy_entry
+from xmorph.registration import make_maze_env
+from xmorph.runs import Run
+from xmorph.sail.critic import WassersteinCritic
+from xmorph.sail.inverse import InverseDynamics, transitions
+from xmorph.sail.nets import as_tensor
+from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob, ppo_update
+from xmorph.sail.prior import ActionPrior
+from xmorph.sail.spaces import StateSpace
+from xmorph.sail.vae import StatePredictor
+
+
+@dataclass
+class SAILConfig:
+    """Every knob of a SAIL run. The resolved config is written to the run folder."""
+
+    expert: str = "point"
+    imitator: str = "point"
+    maze: str = "umaze"
+    demos: str | None = None
+    """A Minari dataset (folder or id); None generates `num_demos` scripted demonstrations."""
+    num_demos: int = 50
+    demo_noise: float = 0.1
+    seed: int = 0
+    state_space: str = "auto"
+    """'full' (the whole body state, same body only), 'goal' (x, y in cells), or 'auto' (full if same body)."""
+
+    # State predictor f (Section 4.2)
+    predictor: str = "vae"
+    """'vae' (the paper) or 'mlp' (the ablation 'None' of Table 3)."""
+    beta: float = 0.05
+    lookahead: int = 5
+    """Predict k control steps ahead (k=1 is the paper's next state)."""
+    residual: bool = True
+    predictor_epochs: int = 100
+
+    # Inverse dynamics g
+    explore_steps: int = 20_000
+    """Env steps of an exploratory policy (random actions held for `explore_hold` steps) for pre-training g."""
+    explore_hold: int = 5
+    inverse_from_demos: bool = True
+    """Also pre-train g on the demonstrations when the expert has the imitator's body (Algorithm 1, line 2)."""
+    inverse_hidden: int = 128
+    inverse_pretrain_updates: int = 4000
+    inverse_updates: int = 200
+    """Minibatch updates of g per iteration, from the replay of the imitator's transitions."""
+    inverse_batch: int = 256
+    inverse_capacity: int = 200_000
+
+    # Action prior and policy pre-training
+    sigma: float = 0.1
+    pretrain_updates: int = 2000
+
+    # Wasserstein critic (Section 4.3)
+    use_wasserstein: bool = True
+    critic_steps: int = 30
+    gp_weight: float = 1.0
+    reward_scale: float | None = None
+    """Scale of phi(s') - E_expert[phi]; None is the paper's 1/T with T the time limit."""
+
+    # PPO with KL prior (Section 4.4)
+    use_kl: bool = True
+    kl_coef: float = 1.0
+    iterations: int = 100
+    steps_per_iteration: int = 2048
+    value_warmup: int = 5
+    """Iterations at the start in which only the value network learns."""
+    hidden: tuple[int, ...] = (256, 256, 256)
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+
+    # Bookkeeping
+    eval_every: int = 10
+    eval_episodes: int = 20
+    checkpoint_every: int = 10
+
+    def resolved(self) -> SAILConfig:
+        space = self.state_space
+        if space == "auto":
+            space = "full" if self.expert == self.imitator else "goal"
+        if space == "full" and self.expert != self.imitator:
+            raise XmorphError("state_space 'full' needs the expert and the imitator to have the same body; "
+                              "use 'goal'")
+        ppo = dataclasses.replace(self.ppo, kl_coef=self.kl_coef if self.use_kl else 0.0)
+        return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden))
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SAILConfig:
+        d = dict(d)
+        d["ppo"] = PPOConfig(**d.get("ppo", {}))
+        d["hidden"] = tuple(d.get("hidden", (256, 256, 256)))
+        known = {f.name for f in dataclasses.fields(cls)}
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+
+@dataclass
+class Rollout:
+    """One iteration's experience, as arrays over steps."""
+
+    obs: np.ndarray            # policy inputs
+    next_obs: np.ndarray
+    states: np.ndarray         # body states
+    next_states: np.ndarray
+    actions: np.ndarray
+    log_probs: np.ndarray
+    terminated: np.ndarray
+    episode_end: np.ndarray    # terminated, truncated, or cut by the end of the rollout
+    segments: list[tuple[np.ndarray, np.ndarray]]  # (states incl. the last next state, actions) per episode piece
+    successes: list[bool]
+
+
+class SAILTrainer:
+    def __init__(self, config: SAILConfig, run: Run):
+        self.cfg = config.resolved()
+        self.run = run
+        cfg = self.cfg
+        torch.manual_seed(cfg.seed)
+        self.env = make_maze_env(cfg.imitator, cfg.maze)
+        self.eval_env = make_maze_env(cfg.imitator, cfg.maze)
+        maze_env = self.env.unwrapped
+        self.cell_size = maze_env.cell_size
+        self.goal_in_obs = maze_env.morphology.goal_in_observation
+        self.time_limit = self.env.spec.max_episode_steps
+        obs_space = self.env.observation_space
+        self.obs_dim = obs_space["observation"].shape[0] + 4
+        self.state_dim = obs_space["observation"].shape[0] + (0 if self.goal_in_obs else 2)
+        self.act_dim = self.env.action_space.shape[0]
+        self.space = (StateSpace.full(self.state_dim) if cfg.state_space == "full"
+                      else StateSpace.goal(self.cell_size))
+
+        self.demos = self._load_demos()
+        self.expert_states = np.concatenate([self._expert_sail_states(d) for d in self.demos])
+        self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta,
+                                        lookahead=cfg.lookahead, residual=cfg.residual)
+        self.inverse = InverseDynamics(self.state_dim, self.act_dim, self.space, hidden=cfg.inverse_hidden,
+                                       capacity=cfg.inverse_capacity)
+        self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma)
+        self.critic = WassersteinCritic(self.space.dim, gp_weight=cfg.gp_weight,
+                                        reward_scale=cfg.reward_scale or 1.0 / self.time_limit)
+        self.ac = ActorCritic(self.obs_dim, self.act_dim, hidden=cfg.hidden, cell_size=self.cell_size,
+                              init_log_std=float(np.log(cfg.sigma)))
+        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.iteration = 0
+        self.env_steps = 0
+        self.pretrain_env_steps = 0
+        self.timings: dict[str, float] = {}
+
+    # ---- Algorithm 1 ----------------------------------------------------------------------------------------
+    def train(self, resume: bool = False, progress: bool = True) -> dict[str, Any]:
+        cfg = self.cfg
+        if resume and self.load():
+            tqdm.write(f"resumed {self.run.path} at iteration {self.iteration}")
+        else:
+            with self._timed("pretrain_inverse"):
+                self.pretrain_inverse_dynamics()
+            with self._timed("pretrain_predictor"):
+                self.pretrain_state_predictor()
+            with self._timed("pretrain_policy"):
+                self.pretrain_policy()
+            init = self.evaluate()
+            self.run.log(0, env_steps=0, pretrain_env_steps=self.pretrain_env_steps,
+                         **{f"init/{k}": v for k, v in init.items()})
+            self.save()
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="SAIL", unit="it", disable=not progress)
+        while self.iteration < cfg.iterations:
+            self.iteration += 1
+            it_start = time.perf_counter()
+            rng, gen = self._iteration_rngs()
+            with self._timed("collect"):
+                rollout = self.collect(rng)
+            with self._timed("critic"):
+                rewards, w_estimate = self.relabel_rewards(rollout)
+            with self._timed("inverse"):
+                inverse_loss = self.update_inverse_dynamics(rollout, rng)
+            with self._timed("ppo"):
+                stats = self.update_policy(rollout, rewards, gen)
+            self.env_steps += len(rollout.actions)
+            metrics = {"env_steps": self.env_steps, "wasserstein": w_estimate, "inverse_loss": inverse_loss,
+                       "reward_mean": float(rewards.mean()), "train_success_rate": _mean(rollout.successes),
+                       "iteration_seconds": time.perf_counter() - it_start, **stats}
+            if self.iteration % cfg.eval_every == 0 or self.iteration == cfg.iterations:
+                metrics.update({f"eval/{k}": v for k, v in self.evaluate().items()})
+            self.run.log(self.iteration, **metrics)
+            if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
+                self.save()
+            bar.update(1)
+            bar.set_postfix(success=metrics.get("eval/success_rate", metrics["train_success_rate"]),
+                            W=f"{w_estimate:.3f}")
+        bar.close()
+        return self.run.metrics()[-1]
+
+    # ---- pre-training ---------------------------------------------------------------------------------------
+    def pretrain_inverse_dynamics(self) -> None:
+        """g on exploratory transitions of the imitator, plus the demonstrations when the body is the same."""
+        cfg = self.cfg
+        rng = np.random.default_rng([cfg.seed, 1])
+        segments = self._explore(cfg.explore_steps, rng)
+        self.pretrain_env_steps += cfg.explore_steps
+        states = [s for s, _ in segments]
+        actions = [a for _, a in segments]
+        if cfg.expert == cfg.imitator and cfg.inverse_from_demos:
+            states += [d.states for d in self.demos]
+            actions += [d.actions for d in self.demos]
+        self.inverse.fit_normalizers(np.concatenate(states))
+        self.inverse.add(*transitions(states, actions, self.space, cfg.lookahead))
+        self.inverse.update(cfg.inverse_pretrain_updates, cfg.inverse_batch, rng)
+        self._explored_states = np.concatenate([s[:-1] for s, _ in segments])
+
+    def pretrain_state_predictor(self) -> None:
+        cfg = self.cfg
+        seqs = [self._expert_sail_states(d) for d in self.demos]
+        self.predictor.fit(seqs, epochs=cfg.predictor_epochs, seed=cfg.seed)
+        self.critic.normalizer.fit(self.expert_states)
+
+    def pretrain_policy(self) -> None:
+        """Fit the policy mean to the prior mean g(s, f(s)) and its std to sigma (Section 4.5)."""
+        cfg = self.cfg
+        if cfg.expert == cfg.imitator:
+            obs = np.concatenate([d.policy_inputs() for d in self.demos])
+            states = np.concatenate([d.states for d in self.demos])
+        else:  # another body's demonstrations cannot be observed by this policy: use the imitator's own states
+            obs, states = self._explored_obs, self._explored_states
+        self.ac.policy.normalizer.fit(obs)
+        obs_t, target = as_tensor(obs), self.prior.mean(as_tensor(states))
+        opt = torch.optim.Adam(self.ac.policy.mean.parameters(), lr=1e-3)
+        gen = torch.Generator().manual_seed(cfg.seed)
+        for _ in range(cfg.pretrain_updates):
+            idx = torch.randint(len(obs_t), (256,), generator=gen)
+            loss = (self.ac.policy(obs_t[idx])[0] - target[idx]).pow(2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        with torch.no_grad():
+            self.ac.policy.log_std.fill_(float(np.log(cfg.sigma)))
+
+    # ---- one iteration --------------------------------------------------------------------------------------
+    def collect(self, rng: np.random.Generator) -> Rollout:
+        """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode."""
+        n = self.cfg.steps_per_iteration
+        obs_buf = np.zeros((n, self.obs_dim), np.float32)
+        next_obs = np.zeros_like(obs_buf)
+        st = np.zeros((n, self.state_dim), np.float32)
+        next_st = np.zeros_like(st)
+        acts = np.zeros((n, self.act_dim), np.float32)
+        logp = np.zeros(n, np.float32)
+        term = np.zeros(n, np.float32)
+        end = np.zeros(n, np.float32)
+        segments, successes = [], []
+        policy = self.ac.policy
+        std = policy.log_std.exp().detach().numpy()
+        obs, _ = self.env.reset(seed=int(rng.integers(2**31)))
+        seg_start = 0
+        for t in range(n):
+            x = flatten_goal_obs(obs, self.cell_size)
+            with torch.no_grad():
+                mean = policy(torch.as_tensor(x, dtype=torch.float32))[0].numpy()
+            action = mean + std * rng.standard_normal(self.act_dim)
+            obs_buf[t], st[t], acts[t] = x, self._state(obs), action
+            logp[t] = float(-0.5 * (((action - mean) / std) ** 2).sum() - np.log(std).sum()
+                            - 0.5 * self.act_dim * np.log(2 * np.pi))
+            obs, _, terminated, truncated, info = self.env.step(np.clip(action, -1.0, 1.0))
+            next_obs[t], next_st[t] = flatten_goal_obs(obs, self.cell_size), self._state(obs)
+            term[t] = float(terminated)
+            if terminated or truncated or t == n - 1:
+                end[t] = 1.0
+                segments.append((np.concatenate([st[seg_start:t + 1], next_st[t:t + 1]]), acts[seg_start:t + 1]))
+                seg_start = t + 1
+                if terminated or truncated:
+                    successes.append(bool(info["success"]))
+                    obs, _ = self.env.reset()
+        return Rollout(obs_buf, next_obs, st, next_st, acts, logp, term, end, segments, successes)
+
+    def relabel_rewards(self, rollout: Rollout) -> tuple[np.ndarray, float]:
+        """Train phi on expert vs imitator states; r = scale * (phi(s') - E_expert[phi])."""
+        imitator = self.space(rollout.next_states)
+        if not self.cfg.use_wasserstein:
+            return np.zeros(len(rollout.actions), np.float32), self.critic.wasserstein(self.expert_states, imitator)
+        w = self.critic.fit(self.expert_states, imitator, steps=self.cfg.critic_steps,
+                            seed=self.cfg.seed * 100_003 + self.iteration)
+        return self.critic.reward(imitator).numpy(), w
+
+    def update_inverse_dynamics(self, rollout: Rollout, rng: np.random.Generator) -> float:
+        states = [s for s, _ in rollout.segments]
+        actions = [a for _, a in rollout.segments]
+        self.inverse.add(*transitions(states, actions, self.space, self.cfg.lookahead))
+        return self.inverse.update(self.cfg.inverse_updates, self.cfg.inverse_batch, rng)
+
+    def update_policy(self, rollout: Rollout, rewards: np.ndarray, gen: torch.Generator) -> dict[str, float]:
+        cfg = self.cfg
+        with torch.no_grad():
+            values = self.ac.v(as_tensor(rollout.obs)).numpy()
+            next_values = self.ac.v(as_tensor(rollout.next_obs)).numpy()
+            prior_mean = self.prior.mean(as_tensor(rollout.states))  # once per iteration, after g's update
+        adv, returns = gae(rewards, values, next_values, rollout.terminated, rollout.episode_end,
+                           cfg.ppo.gamma, cfg.ppo.gae_lambda)
+        batch = Batch(obs=as_tensor(rollout.obs), actions=as_tensor(rollout.actions),
+                      log_probs=as_tensor(rollout.log_probs), advantages=as_tensor(adv),
+                      returns=as_tensor(returns), prior_mean=prior_mean, prior_std=self.prior.std(prior_mean))
+        return ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
+                          update_policy=self.iteration > cfg.value_warmup)
+
+    # ---- helpers --------------------------------------------------------------------------------------------
+    def evaluate(self, episodes: int | None = None) -> dict[str, Any]:
+        result = evaluate_policy(self.ac.policy.act, self.eval_env, episodes=episodes or self.cfg.eval_episodes,
+                                 progress=False, keep_trajectories=False)
+        return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
+                "mean_return": result.mean_return, "flip_rate": result.flip_rate}
+
+    def _expert_sail_states(self, demo: Trajectory) -> np.ndarray:
+        """The expert's states in the SAIL space: its whole state (same body) or its goal-space positions."""
+        return self.space(demo.states) if self.cfg.state_space == "full" else demo.positions
+
+    def _state(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return body_states(obs["observation"], obs["achieved_goal"], self.goal_in_obs)
+
+    def _iteration_rngs(self) -> tuple[np.random.Generator, torch.Generator]:
+        seed = [self.cfg.seed, 2, self.iteration]
+        return np.random.default_rng(seed), torch.Generator().manual_seed(
+            int(np.random.SeedSequence(seed).generate_state(1)[0]))
+
+    def _explore(self, steps: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Random actions, each held for `explore_hold` steps, in the imitator's maze."""
+        segments, states, actions, obs_list = [], [], [], []
+        obs, _ = self.env.reset(seed=int(rng.integers(2**31)))
+        action = rng.uniform(-1, 1, self.act_dim)
+        for t in range(steps):
+            if t % self.cfg.explore_hold == 0:
+                action = rng.uniform(-1, 1, self.act_dim)
+            states.append(self._state(obs))
+            obs_list.append(flatten_goal_obs(obs, self.cell_size))
+            actions.append(action)
+            obs, _, terminated, truncated, _ = self.env.step(action)
+            if terminated or truncated or t == steps - 1:
+                states.append(self._state(obs))
+                segments.append((np.array(states), np.array(actions)))
+                states, actions = [], []
+                if terminated or truncated:
+                    obs, _ = self.env.reset()
+        self._explored_obs = np.array(obs_list)
+        return segments
+
+    def _load_demos(self) -> list[Trajectory]:
+        cfg = self.cfg
+        if cfg.demos:
+            return load_demos(cfg.demos, expert=cfg.expert)
+        env = make_maze_env(cfg.expert, cfg.maze)
+        demos = collect_demonstrations(env, make_expert(cfg.expert, env, noise=cfg.demo_noise, seed=cfg.seed),
+                                       cfg.num_demos, seed=cfg.seed, progress=False)
+        env.close()
+        return demos
+
+    @contextlib.contextmanager
+    def _timed(self, name: str):
+        start = time.perf_counter()
+        yield
+        self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - start
+
+    # ---- checkpoints ----------------------------------------------------------------------------------------
+    def save(self) -> Path:
+        state = {
+            "policy": policy_entry(self.ac.policy),
+            "actor_critic": self.ac.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "predictor": self.predictor.state_dict(),
+            "inverse": self.inverse.state_dict(),
+            "inverse_optimizer": self.inverse.optimizer.state_dict(),
+            "inverse_replay": self.inverse.replay.state_dict(),
+            "critic": self.critic.state_dict(),
+            "critic_optimizer": self.critic.optimizer.state_dict(),
+            "iteration": self.iteration,
+            "env_steps": self.env_steps,
+            "pretrain_env_steps": self.pretrain_env_steps,
+            "timings": self.timings,
+        }
+        return self.run.save_checkpoint(state, step=self.iteration)
+
+    def load(self) -> bool:
+        state = self.run.load_checkpoint()
+        if state is None:
+            return False
+        self.ac.load_state_dict(state["actor_critic"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.predictor.load_state_dict(state["predictor"])
+        self.inverse.load_state_dict(state["inverse"])
+        self.inverse.optimizer.load_state_dict(state["inverse_optimizer"])
+        self.inverse.replay.load_state_dict(state["inverse_replay"])
+        self.critic.load_state_dict(state["critic"])
+        self.critic.optimizer.load_state_dict(state["critic_optimizer"])
+        self.iteration, self.env_steps = state["iteration"], state["env_steps"]
+        self.pretrain_env_steps = state["pretrain_env_steps"]
+        self.timings = dict(state.get("timings", {}))
+        return True
+
+
+def _mean(xs: list[bool]) -> float:
+    return float(np.mean(xs)) if xs else 0.0
+
+
+def train(config: SAILConfig, run_dir: str | Path, resume: bool = False, progress: bool = True) -> dict[str, Any]:
+    """Run SAIL into `run_dir` (resuming it if asked and possible); returns the last logged metrics."""
+    if resume:
+        run = Run(run_dir, resume=True)
+        config = SAILConfig.from_dict(run.config)
+    else:
+        run = Run(run_dir, config.resolved().to_dict())
+    trainer = SAILTrainer(config, run)
+    try:
+        return trainer.train(resume=resume, progress=progress)
+    finally:
+        run.close()
+        trainer.env.close()
+        trainer.eval_env.close()

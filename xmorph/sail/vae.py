@@ -1,0 +1,104 @@
+"""The state predictor f(s_t) -> s_{t+k}: a beta-VAE on expert states (Section 4.2), or a plain MLP (ablation).
+
+The encoder maps s_t to a Gaussian latent, the decoder maps a latent sample to the predicted state; the loss is
+MSE + beta * KL(q(z|s) || N(0, I)) (the paper's Eq. 1 with a Gaussian likelihood), both averaged over
+dimensions as in the authors' code, which is the scale the paper's beta values refer to. Inference decodes the latent
+mean. States are normalised with statistics of the expert states, frozen after fitting.
+
+Two choices beyond the paper, both switchable:
+- ``residual=True`` predicts s_{t+k} - s_t. The authors predict s_{t+k} directly, which on a 100 Hz body asks the
+  network to reproduce the state to within one step's change; the residual form removes that burden.
+- ``lookahead=k`` predicts k steps ahead, so subgoals can be set in time rather than raw control steps (bodies
+  that run at different control rates need that).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from xmorph.sail.nets import Normalizer, as_tensor, minibatches, mlp
+
+
+def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(s_t, s_{t+k}) over each trajectory; near the end the target is the last state (stay at the goal)."""
+    xs, ys = [], []
+    for states in trajectories:
+        t = np.arange(len(states))
+        xs.append(states)
+        ys.append(states[np.minimum(t + k, len(states) - 1)])
+    return np.concatenate(xs), np.concatenate(ys)
+
+
+class StatePredictor(nn.Module):
+    def __init__(self, state_dim: int, kind: str = "vae", beta: float = 0.05, hidden: int = 128,
+                 latent_dim: int = 128, lookahead: int = 1, residual: bool = True):
+        super().__init__()
+        if kind not in ("vae", "mlp"):
+            raise ValueError(f"state predictor kind must be 'vae' or 'mlp', got {kind!r}")
+        self.kind, self.beta, self.lookahead, self.residual = kind, beta, lookahead, residual
+        self.normalizer = Normalizer(state_dim)
+        self.delta_norm = Normalizer(state_dim)  # residuals are small: give them unit scale, like the states
+        if kind == "vae":
+            self.encoder = mlp(state_dim, 2 * latent_dim, [hidden] * 3)
+            self.decoder = mlp(latent_dim, state_dim, [hidden] * 2)
+        else:
+            self.net = mlp(state_dim, state_dim, [hidden] * 3)
+
+    def _out(self, x: torch.Tensor, sample: bool) -> tuple[torch.Tensor, torch.Tensor]:
+        """Normalised prediction and KL per sample (zero for the MLP)."""
+        if self.kind == "mlp":
+            return self.net(x), torch.zeros(x.shape[0])
+        mu, log_var = self.encoder(x).chunk(2, dim=-1)
+        log_var = log_var.clamp(-10.0, 5.0)
+        z = mu + torch.randn_like(mu) * (0.5 * log_var).exp() if sample else mu
+        # KL averaged over latent dimensions, as the authors do: the beta values of the paper's ablation
+        # (0.005-0.2) are on this scale, not on the sum over 128 dimensions.
+        kl = 0.5 * (mu.pow(2) + log_var.exp() - 1.0 - log_var).mean(-1)
+        return self.decoder(z), kl
+
+    def _target(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        return self.delta_norm(y - x) if self.residual else y
+
+    def loss(self, s: torch.Tensor, s_next: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
+        x, y = self.normalizer(s), self.normalizer(s_next)
+        pred, kl = self._out(x, sample=True)
+        recon = F.mse_loss(pred, self._target(x, y))
+        kl = kl.mean()
+        total = recon + self.beta * kl if self.kind == "vae" else recon
+        return total, {"recon": float(recon.detach()), "kl": float(kl.detach())}
+
+    @torch.no_grad()
+    def forward(self, s: torch.Tensor) -> torch.Tensor:
+        """The predicted state k steps ahead, in the units of `s`."""
+        x = self.normalizer(s)
+        pred, _ = self._out(x, sample=False)
+        return self.normalizer.inverse(x + self.delta_norm.inverse(pred) if self.residual else pred)
+
+    def fit(self, trajectories: Sequence[np.ndarray], epochs: int = 200, batch_size: int = 256, lr: float = 3e-4,
+            seed: int = 0, normalize: bool = True) -> list[float]:
+        """Train on expert state sequences; returns the loss per epoch."""
+        s, s_next = lookahead_pairs(trajectories, self.lookahead)
+        s, s_next = as_tensor(s), as_tensor(s_next)
+        if normalize:
+            self.normalizer.fit(np.concatenate(list(trajectories)))
+            with torch.no_grad():
+                self.delta_norm.fit(self.normalizer(s_next) - self.normalizer(s), min_std=1e-4)
+        gen = torch.Generator().manual_seed(seed)
+        torch.manual_seed(seed)
+        opt = torch.optim.Adam(self.parameters(), lr=lr)
+        history = []
+        for _ in range(epochs):
+            total = 0.0
+            for idx in minibatches(len(s), batch_size, gen):
+                loss, _ = self.loss(s[idx], s_next[idx])
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                total += float(loss.detach()) * len(idx)
+            history.append(total / len(s))
+        return history
