@@ -54,7 +54,7 @@ def test_broken_mjcf_via_cli_says_it_does_not_compile(cli, tmp_path):
     assert code == 2 and "does not compile" in err and "Traceback" not in err
 
 
-def test_train_says_clearly_it_is_not_there_yet():
+def test_cross_morphology_train_says_clearly_it_is_not_there_yet():
     """The README's main command, as a user runs it: a clear line and exit code 2, no traceback."""
     proc = subprocess.run([sys.executable, "-m", "xmorph.cli", "train", "--expert", "point", "--imitator", "ant"],
                           capture_output=True, text=True, timeout=120)

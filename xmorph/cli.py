@@ -24,12 +24,25 @@ def build_parser() -> argparse.ArgumentParser:
                         help="also load maze YAMLs from DIR (repeatable; or set $XMORPH_MAZE_PATH)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("train", help="train an imitator from an expert's demonstrations")
+    p = sub.add_parser("train", help="train an imitator from an expert's demonstrations (SAIL)")
     p.add_argument("--expert", default="point", help="the demonstrating morphology (default: point)")
     p.add_argument("--imitator", default="ant", help="the imitating morphology (default: ant)")
     p.add_argument("--maze", default="umaze", help="maze name (default: umaze)")
     p.add_argument("--demos", default=None, help="a Minari dataset (folder or id); default: generate them")
+    p.add_argument("--num-demos", type=int, default=50, help="scripted demonstrations to generate (default: 50)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--iterations", type=int, default=None, help="SAIL iterations of 2048 steps (default: 100)")
+    p.add_argument("--name", default=None, help="run folder name under --runs-dir (default: generated)")
+    p.add_argument("--runs-dir", default=RUNS_DIR)
+    p.add_argument("--resume", metavar="RUN", default=None, help="continue a killed run from its last checkpoint")
+    g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
+    g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae)")
+    g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
+    g.add_argument("--sigma", type=float, default=None, help="std of the action prior (default: 0.1)")
+    g.add_argument("--kl-coef", type=float, default=None, help="lambda, weight of the KL prior (default: 1)")
+    g.add_argument("--lookahead", type=int, default=None, help="predict k steps ahead (default: 5)")
+    g.add_argument("--no-wasserstein", action="store_true", help="no Wasserstein reward")
+    g.add_argument("--no-kl", action="store_true", help="no KL prior in the PPO objective")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="success rate of a run, a checkpoint or a scripted policy")
@@ -93,12 +106,37 @@ def _load_user_dirs(args: argparse.Namespace) -> None:
 def cmd_train(args: argparse.Namespace) -> int:
     import xmorph
     from xmorph.errors import XmorphError
+    from xmorph.runs import default_run_name
+    from xmorph.sail.trainer import SAILConfig, train
 
-    xmorph.get_morphology(args.expert)
-    xmorph.get_morphology(args.imitator)
+    if args.resume:
+        metrics = train(SAILConfig(), args.resume, resume=True)
+        print(f"run {args.resume}: {_final_line(metrics)}")
+        return 0
+    for name in (args.expert, args.imitator):
+        xmorph.get_morphology(name)
     xmorph.get_maze(args.maze)
-    raise XmorphError(f"training ({args.expert} -> {args.imitator} in {args.maze}) is not available in this "
-                      "version yet: the SAIL trainer is being built (see the issue tracker); nothing was run")
+    if args.expert != args.imitator:
+        raise XmorphError(f"cross-morphology training ({args.expert} -> {args.imitator}) needs the imitator's "
+                          "goal-conditioned controller, which is not in this version yet; same-body training "
+                          f"works now, e.g. --expert {args.expert} --imitator {args.expert}")
+    overrides = {"predictor": args.predictor, "beta": args.beta, "sigma": args.sigma, "kl_coef": args.kl_coef,
+                 "lookahead": args.lookahead, "iterations": args.iterations}
+    config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
+                        num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
+                        use_kl=not args.no_kl, **{k: v for k, v in overrides.items() if v is not None})
+    run_dir = Path(args.runs_dir) / (args.name or default_run_name("sail", args.expert, args.imitator, args.maze))
+    print(f"training {args.expert} -> {args.imitator} in {args.maze}; run folder {run_dir}")
+    metrics = train(config, run_dir)
+    print(f"run {run_dir}: {_final_line(metrics)}")
+    print(f"evaluate it with: xmorph evaluate {run_dir} --episodes 100")
+    return 0
+
+
+def _final_line(metrics: dict[str, Any]) -> str:
+    success = metrics.get("eval/success_rate")
+    return (f"iteration {metrics.get('step')}, {metrics.get('env_steps')} env steps"
+            + (f", success {success:.2f}" if success is not None else ""))
 
 
 def cmd_demos(args: argparse.Namespace) -> int:

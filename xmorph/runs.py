@@ -18,6 +18,7 @@ import datetime as _dt
 import json
 import os
 import re
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +73,19 @@ class Run:
             return []
         return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
+    def truncate_metrics(self, last_step: int) -> None:
+        """Drop rows logged after `last_step` (a resumed run repeats the iterations after its checkpoint)."""
+        rows = [r for r in self.metrics() if r["step"] <= last_step]
+        _atomic_write_text(self.path / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
+        columns: list[str] = []
+        for r in rows:
+            columns += [k for k in r if k not in columns]
+        with open(self.path / "metrics.csv", "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=columns or ["step"])
+            writer.writeheader()
+            writer.writerows(rows)
+        self._csv_columns = columns or ["step"]
+
     def _append_csv(self, row: dict[str, Any]) -> None:
         path = self.path / "metrics.csv"
         if self._csv_columns is None and path.is_file():
@@ -111,7 +125,11 @@ class Run:
         torch.save({**state, "step": int(step)}, tmp)
         os.replace(tmp, path)
         latest_tmp = folder / ".latest.pt.tmp"
-        torch.save({**state, "step": int(step)}, latest_tmp)
+        latest_tmp.unlink(missing_ok=True)
+        try:
+            os.link(path, latest_tmp)  # the same bytes under a second name, no second copy on disk
+        except OSError:
+            shutil.copyfile(path, latest_tmp)
         os.replace(latest_tmp, folder / "latest.pt")
         for old in sorted(folder.glob("step_*.pt"))[:-keep]:
             old.unlink()

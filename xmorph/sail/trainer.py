@@ -425,6 +425,7 @@ class SAILTrainer:
         self.iteration, self.env_steps = state["iteration"], state["env_steps"]
         self.pretrain_env_steps = state["pretrain_env_steps"]
         self.timings = dict(state.get("timings", {}))
+        self.run.truncate_metrics(self.iteration)
         return True
 
 

@@ -1,0 +1,142 @@
+"""Each SAIL component against a known answer."""
+
+import numpy as np
+import pytest
+import torch
+
+import xmorph
+from xmorph.sail.critic import WassersteinCritic
+from xmorph.sail.inverse import InverseDynamics, transitions
+from xmorph.sail.ppo import gae, gaussian_kl, gaussian_log_prob
+from xmorph.sail.prior import ActionPrior
+from xmorph.sail.spaces import StateSpace
+from xmorph.sail.vae import StatePredictor
+
+
+def _linear_sequences(n_seq=40, length=60, seed=0):
+    """s_{t+1} = A s_t with A a slow rotation with slight decay."""
+    rng = np.random.default_rng(seed)
+    th = 0.1
+    A = 0.99 * np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    seqs = []
+    for _ in range(n_seq):
+        s = [rng.uniform(-2, 2, 2)]
+        for _ in range(length - 1):
+            s.append(A @ s[-1])
+        seqs.append(np.array(s, dtype=np.float32))
+    return seqs, A
+
+
+@pytest.mark.parametrize("kind", ["vae", "mlp"])
+def test_state_predictor_learns_a_linear_transition(kind):
+    seqs, A = _linear_sequences()
+    f = StatePredictor(2, kind=kind, beta=0.01, hidden=64, latent_dim=16, lookahead=1)
+    losses = f.fit(seqs, epochs=60, batch_size=128, seed=0)
+    assert losses[-1] < 0.5 * losses[0]
+    test, _ = _linear_sequences(n_seq=5, seed=1)
+    s = torch.as_tensor(np.concatenate([t[:-1] for t in test]))
+    truth = s.numpy() @ A.T
+    err = np.abs(f(s).numpy() - truth).mean()
+    step = np.abs(truth - s.numpy()).mean()
+    assert err < 0.2 * step  # far better than predicting "no change"
+
+
+def test_lookahead_predicts_k_steps():
+    seqs, A = _linear_sequences()
+    f = StatePredictor(2, kind="mlp", hidden=64, lookahead=5)
+    f.fit(seqs, epochs=60, batch_size=128, seed=0)
+    s = torch.as_tensor(seqs[0][:30])
+    truth = s.numpy() @ np.linalg.matrix_power(A, 5).T
+    assert np.abs(f(s).numpy() - truth).mean() < 0.05
+
+
+def _point_transitions(steps, seed):
+    env = xmorph.make_maze_env("point", "medium")
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    S, A = [obs["observation"]], []
+    segs = []
+    for t in range(steps):
+        a = rng.uniform(-1, 1, 2)
+        obs, _, term, trunc, _ = env.step(a)
+        S.append(obs["observation"]), A.append(a)
+        if term or trunc:
+            segs.append((np.array(S), np.array(A)))
+            obs, _ = env.reset()
+            S, A = [obs["observation"]], []
+    segs.append((np.array(S), np.array(A)))
+    return segs
+
+
+def test_inverse_dynamics_recovers_point_actions():
+    space = StateSpace.full(4)
+    train_segs, test_segs = _point_transitions(20_000, 0), _point_transitions(2000, 1)
+    g = InverseDynamics(4, 2, space, hidden=128)
+    s, t, a = transitions([x for x, _ in train_segs], [y for _, y in train_segs], space, k=1)
+    g.fit_normalizers(s)
+    g.add(s, t, a)
+    g.update(3000, 256, np.random.default_rng(0))
+    s, t, a = transitions([x for x, _ in test_segs], [y for _, y in test_segs], space, k=1)
+    # Away from walls and the speed limit the action is identifiable from (s, s'); measure it there.
+    free = (np.abs(s[:, 2:]) < 4.5).all(1) & (np.abs(t[:, 2:]) < 4.5).all(1)
+    err = np.abs(g(torch.as_tensor(s[free]).float(), torch.as_tensor(t[free]).float()).detach().numpy() - a[free])
+    assert err.mean() < 0.1, err.mean()  # actions span [-1, 1]: random guessing gives 0.67
+
+
+def test_gaussian_kl_matches_torch_distributions():
+    gen = torch.Generator().manual_seed(0)
+    mp, mq = torch.randn(64, 6, generator=gen), torch.randn(64, 6, generator=gen)
+    sp, sq = torch.rand(64, 6, generator=gen) + 0.05, torch.rand(64, 6, generator=gen) + 0.05
+    ours = gaussian_kl(mp, sp, mq, sq)
+    ref = torch.distributions.kl_divergence(torch.distributions.Normal(mp, sp),
+                                            torch.distributions.Normal(mq, sq)).sum(-1)
+    torch.testing.assert_close(ours, ref, rtol=1e-5, atol=1e-5)
+    a = torch.randn(64, 6, generator=gen)
+    torch.testing.assert_close(gaussian_log_prob(a, mp, sp.log()),
+                               torch.distributions.Normal(mp, sp).log_prob(a).sum(-1), rtol=1e-5, atol=1e-5)
+
+
+def _w_estimate(shift: float, seed: int = 0) -> tuple[float, WassersteinCritic, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    expert = rng.normal(0.0, 1.0, (4000, 1)).astype(np.float32)
+    imitator = rng.normal(shift, 1.0, (4000, 1)).astype(np.float32)
+    torch.manual_seed(seed)
+    critic = WassersteinCritic(1, hidden=(64, 64), lr=1e-3, gp_weight=10.0)
+    w = critic.fit(expert, imitator, steps=400, batch_size=1024, seed=seed)
+    return w, critic, expert, imitator
+
+
+def test_critic_orders_and_approximates_1d_wasserstein():
+    # Two unit Gaussians shifted by d are at Wasserstein-1 distance exactly d.
+    estimates = {d: _w_estimate(d)[0] for d in (0.5, 1.0, 2.0)}
+    assert estimates[0.5] < estimates[1.0] < estimates[2.0]
+    for d, w in estimates.items():
+        assert abs(w - d) < 0.25 * d + 0.1, estimates
+
+
+def test_reward_is_higher_on_expert_like_states():
+    _, critic, expert, imitator = _w_estimate(2.0)
+    assert float(critic.reward(expert).mean()) > float(critic.reward(imitator).mean()) + 1.0
+    # Centred on the expert mean: expert states earn about zero on average.
+    assert abs(float(critic.reward(expert).mean())) < 1e-4
+
+
+def test_gae_bootstraps_truncation_but_not_termination():
+    rewards = np.array([1.0, 1.0, 1.0], np.float32)
+    values = np.zeros(3, np.float32)
+    next_values = np.array([0.0, 10.0, 10.0], np.float32)
+    # Step 1 ends the first episode by the time limit (bootstrap 10), step 2 terminates (no bootstrap).
+    adv, ret = gae(rewards, values, next_values, terminated=np.array([0, 0, 1], np.float32),
+                   episode_end=np.array([0, 1, 1], np.float32), gamma=0.5, lam=1.0)
+    np.testing.assert_allclose(ret, [1 + 0.5 * 0 + 0.5 * (1 + 0.5 * 10), 1 + 0.5 * 10, 1.0])
+
+
+def test_action_prior_is_inverse_of_prediction():
+    space = StateSpace.full(2)
+    f = StatePredictor(2, kind="mlp", hidden=8)
+    g = InverseDynamics(2, 2, space, hidden=8)
+    prior = ActionPrior(f, g, space, sigma=0.3)
+    s = torch.randn(5, 2)
+    torch.testing.assert_close(prior.mean(s), g(s, f(s)).clamp(-1, 1))
+    dist = prior.distribution(s)
+    assert torch.allclose(dist.stddev, torch.full((5, 2), 0.3))

@@ -1,0 +1,89 @@
+"""SAIL end to end on point -> point in the U-maze: learning, resume, ablation switches."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from xmorph.sail.trainer import SAILConfig, SAILTrainer, train
+
+# A deliberately weak prior (5 demonstrations, a 2k-step exploration for g, no demonstration actions for g,
+# one-step prediction) so that the online phase has something to fix.
+WEAK_PRIOR = dict(expert="point", imitator="point", maze="umaze", num_demos=5, inverse_from_demos=False,
+                  explore_steps=2000, lookahead=1, hidden=(64, 64), value_warmup=2, eval_episodes=20)
+
+
+def _evals(run_dir):
+    rows = [json.loads(x) for x in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    return rows[0]["init/success_rate"], [r["eval/success_rate"] for r in rows if "eval/success_rate" in r], rows
+
+
+def test_point_imitating_point_improves_on_its_pretrained_policy(tmp_path):
+    train(SAILConfig(**WEAK_PRIOR, iterations=6, eval_every=3, seed=0), tmp_path / "run", progress=False)
+    init, evals, rows = _evals(tmp_path / "run")
+    final = evals[-1]
+    assert final > init and (final >= init + 0.3 or final >= 0.9), (init, evals)
+    assert rows[-1]["wasserstein"] < rows[1]["wasserstein"]  # imitator states moved towards the expert's
+
+
+def test_resume_after_a_kill_gives_the_same_result(tmp_path, monkeypatch):
+    cfg = SAILConfig(**{**WEAK_PRIOR, "explore_steps": 500, "eval_episodes": 3}, iterations=4,
+                     steps_per_iteration=512, eval_every=2, checkpoint_every=2, predictor_epochs=5,
+                     inverse_pretrain_updates=100, pretrain_updates=100, seed=3)
+    train(cfg, tmp_path / "straight", progress=False)
+
+    original = SAILTrainer.collect
+
+    def killed_in_iteration_3(self, rng):
+        if self.iteration == 3:
+            raise KeyboardInterrupt  # as if the process died mid-iteration, after the checkpoint at 2
+        return original(self, rng)
+
+    monkeypatch.setattr(SAILTrainer, "collect", killed_in_iteration_3)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "killed", progress=False)
+    monkeypatch.setattr(SAILTrainer, "collect", original)
+    train(cfg, tmp_path / "killed", resume=True, progress=False)
+
+    a = torch.load(tmp_path / "straight" / "checkpoints" / "latest.pt", weights_only=False)
+    b = torch.load(tmp_path / "killed" / "checkpoints" / "latest.pt", weights_only=False)
+    assert a["iteration"] == b["iteration"] == 4
+    for key in a["actor_critic"]:
+        torch.testing.assert_close(a["actor_critic"][key], b["actor_critic"][key], rtol=0, atol=0)
+    _, _, rows_a = _evals(tmp_path / "straight")
+    _, _, rows_b = _evals(tmp_path / "killed")
+    strip = lambda rows: [{k: v for k, v in r.items() if "seconds" not in k} for r in rows]  # noqa: E731
+    assert strip(rows_a) == strip(rows_b)
+
+
+TINY = dict(WEAK_PRIOR, explore_steps=300, iterations=1, steps_per_iteration=256, predictor_epochs=2,
+            inverse_pretrain_updates=20, pretrain_updates=20, eval_every=1, eval_episodes=1, value_warmup=0)
+
+
+@pytest.mark.parametrize("switches", [
+    {"predictor": "mlp"},
+    {"use_wasserstein": False},
+    {"use_kl": False},
+    {"use_wasserstein": False, "use_kl": False},
+    {"beta": 0.2, "sigma": 0.3, "kl_coef": 0.1, "lookahead": 3},
+    {"state_space": "goal"},
+])
+def test_ablation_switches_run(tmp_path, switches):
+    metrics = train(SAILConfig(**{**TINY, **switches}), tmp_path / "run", progress=False)
+    assert metrics["step"] == 1 and np.isfinite(metrics["policy_loss"])
+    if switches.get("use_kl") is False:
+        from xmorph.runs import Run
+
+        assert Run(tmp_path / "run", resume=True).config["ppo"]["kl_coef"] == 0.0
+    if switches.get("use_wasserstein") is False:
+        assert metrics["reward_mean"] == 0.0
+
+
+def test_train_command_same_body(cli, tmp_path):
+    code, out, err = cli("train", "--expert", "point", "--imitator", "point", "--iterations", "1",
+                         "--num-demos", "3", "--runs-dir", str(tmp_path), "--name", "r", "--no-wasserstein")
+    assert code == 0, err
+    assert (tmp_path / "r" / "config.yaml").is_file() and (tmp_path / "r" / "checkpoints" / "latest.pt").is_file()
+    code, out, err = cli("evaluate", str(tmp_path / "r"), "--episodes", "2")
+    assert code == 0, err and "success" in out
