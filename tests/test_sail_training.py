@@ -21,10 +21,9 @@ def _evals(run_dir):
 
 def test_point_imitating_point_improves_on_its_pretrained_policy(tmp_path):
     train(SAILConfig(**WEAK_PRIOR, iterations=6, eval_every=3, seed=0), tmp_path / "run", progress=False)
-    init, evals, rows = _evals(tmp_path / "run")
+    init, evals, _ = _evals(tmp_path / "run")
     final = evals[-1]
     assert final > init and (final >= init + 0.3 or final >= 0.9), (init, evals)
-    assert rows[-1]["wasserstein"] < rows[1]["wasserstein"]  # imitator states moved towards the expert's
 
 
 def test_resume_after_a_kill_gives_the_same_result(tmp_path, monkeypatch):

@@ -30,7 +30,7 @@ from xmorph.demos import Trajectory, body_states, collect_demonstrations, load_d
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy
 from xmorph.experts import make_expert
-from xmorph.policy import flatten_goal_obs, policy_entry
+from xmorph.policy import flatten_goal_obs, policy_entry, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
@@ -196,6 +196,7 @@ class SAILTrainer:
             init = self.evaluate()
             self.run.log(0, env_steps=0, pretrain_env_steps=self.pretrain_env_steps,
                          **{f"init/{k}": v for k, v in init.items()})
+            save_policy(self.ac.policy, self.run.path / "checkpoints" / "pretrained.pt")  # the paper's "init"
             self.save()
         bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="SAIL", unit="it", disable=not progress)
         while self.iteration < cfg.iterations:
@@ -271,40 +272,51 @@ class SAILTrainer:
 
     # ---- one iteration --------------------------------------------------------------------------------------
     def collect(self, rng: np.random.Generator) -> Rollout:
-        """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode."""
+        """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode.
+
+        The hot loop does only what must happen per step (the policy mean, in numpy, and the env step); log
+        probabilities and body states are computed for the whole batch afterwards.
+        """
         n = self.cfg.steps_per_iteration
-        obs_buf = np.zeros((n, self.obs_dim), np.float32)
+        obs_buf = np.zeros((n, self.obs_dim))
         next_obs = np.zeros_like(obs_buf)
-        st = np.zeros((n, self.state_dim), np.float32)
-        next_st = np.zeros_like(st)
-        acts = np.zeros((n, self.act_dim), np.float32)
-        logp = np.zeros(n, np.float32)
+        means = np.zeros((n, self.act_dim))
         term = np.zeros(n, np.float32)
         end = np.zeros(n, np.float32)
-        segments, successes = [], []
-        policy = self.ac.policy
-        std = policy.log_std.exp().detach().numpy()
+        successes = []
+        mean_of = self.ac.policy.numpy_mean()
+        std = self.ac.policy.log_std.exp().detach().numpy().astype(np.float64)
+        noise = rng.standard_normal((n, self.act_dim))
         obs, _ = self.env.reset(seed=int(rng.integers(2**31)))
-        seg_start = 0
+        x = flatten_goal_obs(obs, self.cell_size)
         for t in range(n):
-            x = flatten_goal_obs(obs, self.cell_size)
-            with torch.no_grad():
-                mean = policy(torch.as_tensor(x, dtype=torch.float32))[0].numpy()
-            action = mean + std * rng.standard_normal(self.act_dim)
-            obs_buf[t], st[t], acts[t] = x, self._state(obs), action
-            logp[t] = float(-0.5 * (((action - mean) / std) ** 2).sum() - np.log(std).sum()
-                            - 0.5 * self.act_dim * np.log(2 * np.pi))
-            obs, _, terminated, truncated, info = self.env.step(np.clip(action, -1.0, 1.0))
-            next_obs[t], next_st[t] = flatten_goal_obs(obs, self.cell_size), self._state(obs)
-            term[t] = float(terminated)
-            if terminated or truncated or t == n - 1:
+            obs_buf[t] = x
+            means[t] = mean_of(x)
+            obs, _, terminated, truncated, info = self.env.step(np.clip(means[t] + std * noise[t], -1.0, 1.0))
+            x = next_obs[t] = flatten_goal_obs(obs, self.cell_size)
+            term[t] = terminated
+            if terminated or truncated:
                 end[t] = 1.0
-                segments.append((np.concatenate([st[seg_start:t + 1], next_st[t:t + 1]]), acts[seg_start:t + 1]))
-                seg_start = t + 1
-                if terminated or truncated:
-                    successes.append(bool(info["success"]))
-                    obs, _ = self.env.reset()
-        return Rollout(obs_buf, next_obs, st, next_st, acts, logp, term, end, segments, successes)
+                successes.append(bool(info["success"]))
+                obs, _ = self.env.reset()
+                x = flatten_goal_obs(obs, self.cell_size)
+        end[-1] = 1.0
+        actions = means + std * noise
+        log_probs = gaussian_log_prob(torch.as_tensor(actions), torch.as_tensor(means),
+                                      torch.as_tensor(np.log(std))).numpy()
+        states, next_states = self._states_from_inputs(obs_buf), self._states_from_inputs(next_obs)
+        cuts = np.flatnonzero(end) + 1
+        segments = [(np.concatenate([s, ns[-1:]]), a) for s, ns, a in
+                    zip(np.split(states, cuts[:-1]), np.split(next_states, cuts[:-1]), np.split(actions, cuts[:-1]))]
+        f32 = np.float32
+        return Rollout(obs_buf.astype(f32), next_obs.astype(f32), states.astype(f32), next_states.astype(f32),
+                       actions.astype(f32), log_probs.astype(f32), term, end, segments, successes)
+
+    def _states_from_inputs(self, inputs: np.ndarray) -> np.ndarray:
+        """Body states recovered from policy inputs [observation, position/cell, goal/cell]."""
+        d = self.obs_dim - 4
+        observation, achieved = inputs[:, :d], inputs[:, d:d + 2] * self.cell_size
+        return body_states(observation, achieved, self.goal_in_obs)
 
     def relabel_rewards(self, rollout: Rollout) -> tuple[np.ndarray, float]:
         """Train phi on expert vs imitator states; r = scale * (phi(s') - E_expert[phi])."""

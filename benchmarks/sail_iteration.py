@@ -1,0 +1,98 @@
+"""Cost of one SAIL iteration (2048 steps) on AntMaze-sized inputs, per phase, on this machine.
+
+    python benchmarks/sail_iteration.py [--iterations 3]
+
+The ant runs the U-maze (policy input 31-d, body state 29-d, 8 actions), imitating point demonstrations in the
+goal space. Pre-training is cut short: only the iterations are timed. Beside them, in the same run:
+- the bare environment's step rate with random actions, and the collection rate with the policy;
+- the reward labelling as the authors' code does it (E_expert[phi] recomputed over all expert states at every
+  environment step) against xmorph's (once per iteration), as a ratio. The authors' critic sees full states, so
+  this is measured with 29-d states for 50 demonstrations (the input size, not the data, sets the cost).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import xmorph
+from benchmarks.common import write_result
+from xmorph.runs import Run
+from xmorph.sail.critic import WassersteinCritic
+from xmorph.sail.trainer import SAILConfig, SAILTrainer
+
+
+def bare_env_rate(steps: int = 2048) -> float:
+    env = xmorph.make_maze_env("ant", "umaze")
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-1, 1, (steps, 8))
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def reward_labelling(steps: int = 2048, expert_states: int = 50 * 700, dim: int = 29) -> dict[str, float]:
+    torch.manual_seed(0)
+    critic = WassersteinCritic(dim)
+    expert = torch.randn(expert_states, dim)
+    next_states = torch.randn(steps, dim)
+    start = time.perf_counter()
+    with torch.no_grad():
+        per_step = [float(critic(next_states[t:t + 1])[0] - critic(expert).mean()) for t in range(steps)]
+    authors = time.perf_counter() - start
+    start = time.perf_counter()
+    critic.refresh_expert_mean(expert)
+    ours = critic.reward(next_states)
+    xmorph_s = time.perf_counter() - start
+    assert np.allclose(per_step, ours.numpy(), atol=1e-4)  # the same rewards
+    return {"authors_per_step_expert_mean_s": authors, "xmorph_once_per_iteration_s": xmorph_s,
+            "ratio": authors / xmorph_s, "expert_states": expert_states, "state_dim": dim}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--iterations", type=int, default=3)
+    args = parser.parse_args()
+    run_dir = Path("runs") / "bench-sail-iteration"
+    shutil.rmtree(run_dir, ignore_errors=True)
+    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, num_demos=50,
+                     explore_steps=2048, inverse_pretrain_updates=100, predictor_epochs=5, pretrain_updates=100,
+                     eval_every=10**6, checkpoint_every=10**6, value_warmup=0)
+    trainer = SAILTrainer(cfg, Run(run_dir, cfg.resolved().to_dict(), tensorboard=False))
+    rate = bare_env_rate()
+    trainer.train(progress=False)
+    phases = ("collect", "critic", "inverse", "ppo")
+    per_iteration = {k: trainer.timings[k] / args.iterations for k in phases}
+    total = sum(per_iteration.values())
+    collect_rate = cfg.steps_per_iteration / per_iteration["collect"]
+    labelling = reward_labelling()
+    result = {
+        "iterations_timed": args.iterations,
+        "steps_per_iteration": cfg.steps_per_iteration,
+        "sizes": {"policy_input": trainer.obs_dim, "body_state": trainer.state_dim, "action": trainer.act_dim,
+                  "critic_input": trainer.space.dim, "hidden": list(cfg.hidden)},
+        "seconds_per_iteration": total,
+        "seconds_per_phase": per_iteration,
+        "bare_env_steps_per_second": rate,
+        "collect_steps_per_second": collect_rate,
+        "collect_fraction_of_bare_env": collect_rate / rate,
+        "reward_labelling": labelling,
+    }
+    path = write_result("sail_iteration", result)
+    print(f"one iteration: {total:.2f} s ({', '.join(f'{k} {v:.2f}' for k, v in per_iteration.items())})")
+    print(f"env {rate:.0f} steps/s bare, {collect_rate:.0f} collecting ({collect_rate / rate:.0%})")
+    print(f"reward labelling: authors' way {labelling['authors_per_step_expert_mean_s']:.2f} s, "
+          f"xmorph {labelling['xmorph_once_per_iteration_s'] * 1000:.1f} ms ({labelling['ratio']:.0f}x)")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

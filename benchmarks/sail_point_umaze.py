@@ -1,0 +1,72 @@
+"""SAIL, point imitating point in the U-maze: success rate before and after the online phase, wall-clock per phase.
+
+    python benchmarks/sail_point_umaze.py [--iterations 500] [--seed 0] [--prior default|weak]
+
+`default` is xmorph's default configuration (50 scripted demonstrations, g pre-trained on exploration and
+demonstrations, 5-step lookahead); `weak` is the CI learning test's deliberately weak prior (5 demonstrations,
+2k exploration steps, no demonstration actions for g, one-step lookahead). Runs write to
+runs/bench-sail-point-<prior>-s<seed>/ and resume if killed; the result goes to
+benchmarks/results/sail_point_umaze_<prior>_s<seed>.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+import xmorph
+from benchmarks.common import write_result
+from xmorph.evaluate import evaluate_policy
+from xmorph.policy import load_policy, policy_from_entry
+from xmorph.sail.trainer import SAILConfig, train
+
+WEAK = dict(num_demos=5, inverse_from_demos=False, explore_steps=2000, lookahead=1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--iterations", type=int, default=500)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--prior", choices=["default", "weak"], default="default")
+    parser.add_argument("--episodes", type=int, default=100)
+    args = parser.parse_args()
+    run_dir = Path("runs") / f"bench-sail-point-{args.prior}-s{args.seed}"
+    config = SAILConfig(expert="point", imitator="point", maze="umaze", iterations=args.iterations,
+                        seed=args.seed, eval_every=10, eval_episodes=20, checkpoint_every=10,
+                        **(WEAK if args.prior == "weak" else {}))
+    start = time.perf_counter()
+    train(config, run_dir, resume=(run_dir / "config.yaml").is_file())
+    wall = time.perf_counter() - start
+
+    env = xmorph.make_maze_env("point", "umaze")
+    last = torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    init = evaluate_policy(load_policy(run_dir / "checkpoints" / "pretrained.pt"), env, episodes=args.episodes,
+                           progress=False)
+    final = evaluate_policy(policy_from_entry(last["policy"]).act, env, episodes=args.episodes, progress=False)
+    curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
+              "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
+    result = {
+        "config": config.resolved().to_dict(),
+        "run_dir": str(run_dir),
+        "init": init.to_dict(),
+        "final": final.to_dict(),
+        "env_steps": last["env_steps"],
+        "pretrain_env_steps": last["pretrain_env_steps"],
+        "seconds_per_phase": last["timings"],
+        "seconds_per_iteration": {k: v / max(last["iteration"], 1) for k, v in last["timings"].items()
+                                  if not k.startswith("pretrain")},
+        "wall_seconds_this_invocation": wall,
+        "learning_curve": curve,
+    }
+    path = write_result(f"sail_point_umaze_{args.prior}_s{args.seed}", result)
+    print(f"init: {init.summary()}\nfinal: {final.summary()}")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
