@@ -5,6 +5,7 @@
 The ant runs the U-maze (policy input 31-d, body state 29-d, 8 actions), imitating point demonstrations in the
 goal space. Pre-training is cut short: only the iterations are timed. Beside them, in the same run:
 - the bare environment's step rate with random actions, and the collection rate with the policy;
+- acting per step with a torch batch-1 forward against the numpy copy of the policy mean that rollouts use;
 - the reward labelling as the authors' code does it (E_expert[phi] recomputed over all expert states at every
   environment step) against xmorph's (once per iteration), as a ratio. The authors' critic sees full states, so
   this is measured with 29-d states for 50 demonstrations (the input size, not the data, sets the cost).
@@ -57,6 +58,23 @@ def reward_labelling(steps: int = 2048, expert_states: int = 50 * 700, dim: int 
             "ratio": authors / xmorph_s, "expert_states": expert_states, "state_dim": dim}
 
 
+def policy_forward(policy, steps: int = 2048) -> dict[str, float]:
+    """Per-step acting cost: torch batch-1 forward (what rollouts did first) against the numpy copy."""
+    x = np.random.default_rng(0).standard_normal((steps, policy.kwargs["obs_dim"]))
+    start = time.perf_counter()
+    with torch.no_grad():
+        for row in x:
+            policy(torch.as_tensor(row, dtype=torch.float32))[0].numpy()
+    torch_s = time.perf_counter() - start
+    fast = policy.numpy_mean()
+    start = time.perf_counter()
+    for row in x:
+        fast(row)
+    numpy_s = time.perf_counter() - start
+    return {"torch_us_per_step": 1e6 * torch_s / steps, "numpy_us_per_step": 1e6 * numpy_s / steps,
+            "ratio": torch_s / numpy_s}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--iterations", type=int, default=3)
@@ -74,6 +92,7 @@ def main() -> None:
     total = sum(per_iteration.values())
     collect_rate = cfg.steps_per_iteration / per_iteration["collect"]
     labelling = reward_labelling()
+    forward = policy_forward(trainer.ac.policy)
     result = {
         "iterations_timed": args.iterations,
         "steps_per_iteration": cfg.steps_per_iteration,
@@ -85,12 +104,15 @@ def main() -> None:
         "collect_steps_per_second": collect_rate,
         "collect_fraction_of_bare_env": collect_rate / rate,
         "reward_labelling": labelling,
+        "policy_forward": forward,
     }
     path = write_result("sail_iteration", result)
     print(f"one iteration: {total:.2f} s ({', '.join(f'{k} {v:.2f}' for k, v in per_iteration.items())})")
     print(f"env {rate:.0f} steps/s bare, {collect_rate:.0f} collecting ({collect_rate / rate:.0%})")
     print(f"reward labelling: authors' way {labelling['authors_per_step_expert_mean_s']:.2f} s, "
           f"xmorph {labelling['xmorph_once_per_iteration_s'] * 1000:.1f} ms ({labelling['ratio']:.0f}x)")
+    print(f"policy mean per step: torch {forward['torch_us_per_step']:.0f} us, numpy "
+          f"{forward['numpy_us_per_step']:.0f} us ({forward['ratio']:.1f}x)")
     print(f"wrote {path}")
 
 
