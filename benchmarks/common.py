@@ -8,6 +8,7 @@ import os
 import platform
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,24 @@ def provenance() -> dict[str, Any]:
                     "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
                     "numpy": numpy.__version__, "torch_threads": torch.get_num_threads()},
     }
+
+
+def env_step_rate(body: str, maze: str, steps: int = 2048, action_scale: float = 1.0) -> float:
+    """Bare env steps per second of a maze env under uniform random actions (no policy)."""
+    import numpy as np
+
+    import xmorph
+
+    env = xmorph.make_maze_env(body, maze)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).uniform(-action_scale, action_scale, (steps, env.action_space.shape[0]))
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    env.close()
+    return steps / (time.perf_counter() - start)
 
 
 def _relative(path: str) -> str:

@@ -21,23 +21,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-import xmorph
-from benchmarks.common import write_result
+from benchmarks.common import env_step_rate, write_result
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
-
-
-def bare_env_rate(steps: int = 2048) -> float:
-    env = xmorph.make_maze_env("ant", "umaze")
-    env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-1, 1, (steps, 8))
-    start = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start)
 
 
 def reward_labelling(steps: int = 2048, expert_states: int = 50 * 700, dim: int = 29) -> dict[str, float]:
@@ -85,7 +72,7 @@ def main() -> None:
                      explore_steps=2048, inverse_pretrain_updates=100, predictor_epochs=5, pretrain_updates=100,
                      eval_every=10**6, checkpoint_every=10**6, value_warmup=0)
     trainer = SAILTrainer(cfg, Run(run_dir, cfg.resolved().to_dict(), tensorboard=False))
-    rate = bare_env_rate()
+    rate = env_step_rate("ant", "umaze")
     trainer.train(progress=False)
     phases = ("collect", "critic", "inverse", "ppo")
     per_iteration = {k: trainer.timings[k] / args.iterations for k in phases}

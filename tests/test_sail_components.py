@@ -56,7 +56,7 @@ def _point_transitions(steps, seed):
     obs, _ = env.reset(seed=seed)
     S, A = [obs["observation"]], []
     segs = []
-    for t in range(steps):
+    for _t in range(steps):
         a = rng.uniform(-1, 1, 2)
         obs, _, term, trunc, _ = env.step(a)
         S.append(obs["observation"]), A.append(a)
