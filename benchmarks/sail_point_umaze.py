@@ -33,10 +33,12 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--prior", choices=["default", "weak"], default="default")
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     args = parser.parse_args()
     run_dir = Path("runs") / f"bench-sail-point-{args.prior}-s{args.seed}"
     config = SAILConfig(expert="point", imitator="point", maze="umaze", iterations=args.iterations,
                         seed=args.seed, eval_every=10, eval_episodes=20, checkpoint_every=10,
+                        torch_threads=args.threads,
                         **(WEAK if args.prior == "weak" else {}))
     start = time.perf_counter()
     train(config, run_dir, resume=(run_dir / "config.yaml").is_file())

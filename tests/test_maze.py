@@ -9,7 +9,7 @@ from xmorph.maze import get_maze
 
 
 def test_builtins_listed():
-    assert {"umaze", "medium", "large"} <= set(xmorph.list_mazes())
+    assert {"umaze", "medium", "large", "arena"} <= set(xmorph.list_mazes())
 
 
 def test_umaze_start_and_goal_at_the_two_ends():
@@ -48,6 +48,7 @@ def test_register_maze_in_python_registers_env_ids():
     ([[1, 1], [1, 7]], "cell (1, 1)"),
     ([[1, 1], [1, 1]], "no free cell"),
     ([[1, 1, 1, 1, 1], [1, "r", 1, "g", 1], [1, 1, 1, 1, 1]], "no goal cell can be reached"),
+    ([[1, 1, 1], [1, "c", 1], [1, 1, 1]], "start cell that differs from a goal cell"),
 ])
 def test_bad_maps_are_rejected_with_the_field(grid, problem):
     with pytest.raises(SpecError, match=re.escape(problem)) as err:

@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=None, help="run folder name under --runs-dir (default: generated)")
     p.add_argument("--runs-dir", default=RUNS_DIR)
     p.add_argument("--resume", metavar="RUN", default=None, help="continue a killed run from its last checkpoint")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch CPU threads (default: torch's; use 1 when runs share a machine)")
     g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
     g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae)")
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
@@ -124,7 +126,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                  "lookahead": args.lookahead, "iterations": args.iterations}
     config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
                         num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
-                        use_kl=not args.no_kl, **{k: v for k, v in overrides.items() if v is not None})
+                        use_kl=not args.no_kl, torch_threads=args.threads,
+                        **{k: v for k, v in overrides.items() if v is not None})
     run_dir = Path(args.runs_dir) / (args.name or default_run_name("sail", args.expert, args.imitator, args.maze))
     print(f"training {args.expert} -> {args.imitator} in {args.maze}; run folder {run_dir}")
     metrics = train(config, run_dir)

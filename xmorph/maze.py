@@ -222,8 +222,11 @@ def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
                 source=source)
     if not maze.free_cells:
         raise SpecError(source, "map", "has no free cell")
+    if all(s == g for s in maze.start_cells for g in maze.goal_cells):
+        # gymnasium-robotics redraws the start until it is away from the goal: this would never end.
+        raise SpecError(source, "map", "needs a start cell that differs from a goal cell")
     for s in maze.start_cells:
-        if not any(maze.shortest_path(s, g) for g in maze.goal_cells):
+        if not any(maze.shortest_path(s, g) for g in maze.goal_cells if g != s):
             raise SpecError(source, "map", f"no goal cell can be reached from start cell {s}")
     return maze
 

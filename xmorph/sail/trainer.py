@@ -36,7 +36,8 @@ from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob, ppo_update
+from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, ppo_update
+from xmorph.sail.rollout import Rollout, collect
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.vae import StatePredictor
@@ -101,6 +102,9 @@ class SAILConfig:
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     # Bookkeeping
+    torch_threads: int | None = None
+    """Threads for torch on the CPU; None keeps torch's default. Use 1 when several runs share a machine:
+    torch's threads spin while waiting, and two runs with two threads each on two cores slow down many times."""
     eval_every: int = 10
     eval_episodes: int = 20
     checkpoint_every: int = 10
@@ -129,27 +133,13 @@ class SAILConfig:
         return cls(**{k: v for k, v in d.items() if k in known})
 
 
-@dataclass
-class Rollout:
-    """One iteration's experience, as arrays over steps."""
-
-    obs: np.ndarray            # policy inputs
-    next_obs: np.ndarray
-    states: np.ndarray         # body states
-    next_states: np.ndarray
-    actions: np.ndarray
-    log_probs: np.ndarray
-    terminated: np.ndarray
-    episode_end: np.ndarray    # terminated, truncated, or cut by the end of the rollout
-    segments: list[tuple[np.ndarray, np.ndarray]]  # (states incl. the last next state, actions) per episode piece
-    successes: list[bool]
-
-
 class SAILTrainer:
     def __init__(self, config: SAILConfig, run: Run):
         self.cfg = config.resolved()
         self.run = run
         cfg = self.cfg
+        if cfg.torch_threads:
+            torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         self.env = make_maze_env(cfg.imitator, cfg.maze)
         self.eval_env = make_maze_env(cfg.imitator, cfg.maze)
@@ -272,45 +262,12 @@ class SAILTrainer:
 
     # ---- one iteration --------------------------------------------------------------------------------------
     def collect(self, rng: np.random.Generator) -> Rollout:
-        """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode.
-
-        The hot loop does only what must happen per step (the policy mean, in numpy, and the env step); log
-        probabilities and body states are computed for the whole batch afterwards.
-        """
-        n = self.cfg.steps_per_iteration
-        obs_buf = np.zeros((n, self.obs_dim))
-        next_obs = np.zeros_like(obs_buf)
-        means = np.zeros((n, self.act_dim))
-        term = np.zeros(n, np.float32)
-        end = np.zeros(n, np.float32)
-        successes = []
-        mean_of = self.ac.policy.numpy_mean()
-        std = self.ac.policy.log_std.exp().detach().numpy().astype(np.float64)
-        noise = rng.standard_normal((n, self.act_dim))
-        obs, _ = self.env.reset(seed=int(rng.integers(2**31)))
-        x = flatten_goal_obs(obs, self.cell_size)
-        for t in range(n):
-            obs_buf[t] = x
-            means[t] = mean_of(x)
-            obs, _, terminated, truncated, info = self.env.step(np.clip(means[t] + std * noise[t], -1.0, 1.0))
-            x = next_obs[t] = flatten_goal_obs(obs, self.cell_size)
-            term[t] = terminated
-            if terminated or truncated:
-                end[t] = 1.0
-                successes.append(bool(info["success"]))
-                obs, _ = self.env.reset()
-                x = flatten_goal_obs(obs, self.cell_size)
-        end[-1] = 1.0
-        actions = means + std * noise
-        log_probs = gaussian_log_prob(torch.as_tensor(actions), torch.as_tensor(means),
-                                      torch.as_tensor(np.log(std))).numpy()
-        states, next_states = self._states_from_inputs(obs_buf), self._states_from_inputs(next_obs)
-        cuts = np.flatnonzero(end) + 1
-        segments = [(np.concatenate([s, ns[-1:]]), a) for s, ns, a in
-                    zip(np.split(states, cuts[:-1]), np.split(next_states, cuts[:-1]), np.split(actions, cuts[:-1]))]
-        f32 = np.float32
-        return Rollout(obs_buf.astype(f32), next_obs.astype(f32), states.astype(f32), next_states.astype(f32),
-                       actions.astype(f32), log_probs.astype(f32), term, end, segments, successes)
+        """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode."""
+        rollout = collect(self.env, self.ac.policy, self.cfg.steps_per_iteration, rng,
+                          lambda obs: flatten_goal_obs(obs, self.cell_size))
+        rollout.states = self._states_from_inputs(rollout.obs).astype(np.float32)
+        rollout.next_states = self._states_from_inputs(rollout.next_obs).astype(np.float32)
+        return rollout
 
     def _states_from_inputs(self, inputs: np.ndarray) -> np.ndarray:
         """Body states recovered from policy inputs [observation, position/cell, goal/cell]."""
@@ -328,8 +285,9 @@ class SAILTrainer:
         return self.critic.reward(imitator).numpy(), w
 
     def update_inverse_dynamics(self, rollout: Rollout, rng: np.random.Generator) -> float:
-        states = [s for s, _ in rollout.segments]
-        actions = [a for _, a in rollout.segments]
+        segments = rollout.segments()
+        states = [s for s, _ in segments]
+        actions = [a for _, a in segments]
         self.inverse.add(*transitions(states, actions, self.space, self.cfg.lookahead))
         return self.inverse.update(self.cfg.inverse_updates, self.cfg.inverse_batch, rng)
 

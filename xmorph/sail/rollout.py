@@ -1,0 +1,73 @@
+"""Collecting on-policy experience: a fixed number of steps of a stochastic Gaussian policy, as arrays.
+
+Shared by the SAIL trainer and the goal-conditioned controller's training. The hot loop does only what must happen
+per step (the policy mean, through a numpy copy of the network, and the env step); log-probabilities are
+computed for the whole batch afterwards.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from xmorph.policy import GaussianMLPPolicy
+from xmorph.sail.ppo import gaussian_log_prob
+
+
+@dataclass
+class Rollout:
+    obs: np.ndarray          # (n, obs_dim) policy inputs
+    next_obs: np.ndarray     # (n, obs_dim) policy inputs after the step
+    actions: np.ndarray      # (n, act_dim) sampled (unclipped) actions
+    log_probs: np.ndarray    # (n,)
+    rewards: np.ndarray      # (n,) the env's own reward
+    terminated: np.ndarray   # (n,) 1 where the episode truly ended (no future)
+    episode_end: np.ndarray  # (n,) 1 where the episode ended for any reason, or the rollout was cut
+    successes: list[bool]    # info["success"] of each finished episode
+    states: np.ndarray | None = None       # body states, filled in by the user of the rollout if needed
+    next_states: np.ndarray | None = None
+
+    def segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per episode piece: (its states followed by the last next state, its actions)."""
+        cuts = np.flatnonzero(self.episode_end)[:-1] + 1
+        return [(np.concatenate([s, ns[-1:]]), a) for s, ns, a in
+                zip(np.split(self.states, cuts), np.split(self.next_states, cuts), np.split(self.actions, cuts))]
+
+
+def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator,
+            inputs_of: Callable[[dict], np.ndarray]) -> Rollout:
+    """`steps` steps from a fresh episode (seeded from `rng`); `inputs_of(obs)` is the policy's input."""
+    act_dim = policy.kwargs["act_dim"]
+    obs_buf = np.zeros((steps, policy.kwargs["obs_dim"]))
+    next_obs = np.zeros_like(obs_buf)
+    means = np.zeros((steps, act_dim))
+    rewards = np.zeros(steps, np.float32)
+    term = np.zeros(steps, np.float32)
+    end = np.zeros(steps, np.float32)
+    successes: list[bool] = []
+    mean_of = policy.numpy_mean()
+    std = policy.log_std.exp().detach().numpy().astype(np.float64)
+    noise = rng.standard_normal((steps, act_dim))
+    obs, _ = env.reset(seed=int(rng.integers(2**31)))
+    x = inputs_of(obs)
+    for t in range(steps):
+        obs_buf[t] = x
+        means[t] = mean_of(x)
+        obs, rewards[t], terminated, truncated, info = env.step(np.clip(means[t] + std * noise[t], -1.0, 1.0))
+        x = next_obs[t] = inputs_of(obs)
+        term[t] = terminated
+        if terminated or truncated:
+            end[t] = 1.0
+            successes.append(bool(info.get("success", False)))
+            obs, _ = env.reset()
+            x = inputs_of(obs)
+    end[-1] = 1.0
+    actions = means + std * noise
+    log_probs = gaussian_log_prob(torch.as_tensor(actions), torch.as_tensor(means),
+                                  torch.as_tensor(np.log(std))).numpy()
+    f32 = np.float32
+    return Rollout(obs_buf.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
+                   term, end, successes)
