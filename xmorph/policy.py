@@ -43,6 +43,15 @@ def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray
                           axis=-1)
 
 
+def relative_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
+    """The input of a maze-independent controller: the body's observation, then the goal relative to the
+    body in cell units (no absolute position, so what it learns in one place holds everywhere)."""
+    return np.concatenate([obs["observation"], (obs["desired_goal"] - obs["achieved_goal"]) / cell_size], axis=-1)
+
+
+GOAL_INPUTS = {"absolute": flatten_goal_obs, "relative": relative_goal_obs}
+
+
 class GaussianMLPPolicy(nn.Module):
     """A diagonal-Gaussian MLP policy on flattened maze observations; `act` picks the mean action.
 
@@ -51,12 +60,13 @@ class GaussianMLPPolicy(nn.Module):
     """
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256), cell_size: float = 1.0,
-                 init_log_std: float = -0.5, activation: str = "tanh"):
+                 init_log_std: float = -0.5, activation: str = "tanh", goal_input: str = "absolute"):
         super().__init__()
         from xmorph.sail.nets import Normalizer, mlp
 
         self.kwargs = {"obs_dim": obs_dim, "act_dim": act_dim, "hidden": tuple(hidden), "cell_size": cell_size,
-                       "init_log_std": init_log_std, "activation": activation}
+                       "init_log_std": init_log_std, "activation": activation, "goal_input": goal_input}
+        self.inputs = GOAL_INPUTS[goal_input]
         act = {"tanh": nn.Tanh, "relu": nn.ReLU}[activation]
         self.normalizer = Normalizer(obs_dim)
         self.mean = mlp(obs_dim, act_dim, hidden, act)
@@ -68,7 +78,7 @@ class GaussianMLPPolicy(nn.Module):
 
     @torch.no_grad()
     def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        x = torch.as_tensor(flatten_goal_obs(obs, self.cell_size), dtype=torch.float32)
+        x = torch.as_tensor(self.inputs(obs, self.cell_size), dtype=torch.float32)
         return np.clip(self.forward(x)[0].numpy().astype(np.float64), -1.0, 1.0)
 
     def numpy_mean(self) -> NumpyMLP:
@@ -149,10 +159,16 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
         path = ckpt
     if not path.is_file():
         raise XmorphError(f"no policy {text!r}: not 'expert:NAME', 'random', a checkpoint file or a run folder")
+    return load_policy_module(path).act
+
+
+def load_policy_module(path: str | os.PathLike) -> nn.Module:
+    """The policy network stored in a checkpoint file (its 'policy' entry)."""
+    path = Path(path)
     try:
         blob = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as exc:
         raise XmorphError(f"{path}: not a readable checkpoint ({exc})") from None
     if not isinstance(blob, dict) or "policy" not in blob:
         raise XmorphError(f"{path}: checkpoint has no 'policy' entry")
-    return policy_from_entry(blob["policy"]).act
+    return policy_from_entry(blob["policy"])

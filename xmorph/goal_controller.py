@@ -1,0 +1,230 @@
+"""A body's goal-conditioned controller g_m(s, subgoal) -> a: walking to a nearby point of the goal space.
+
+When the expert is another body (a point mass teaching an ant) there are no expert actions to learn an inverse
+model from, so the imitator learns, from its own experience only, to reach subgoals a short distance away. It
+belongs to the morphology, not to a maze: it is trained once in an open arena and reused in every maze.
+
+Recipe: PPO (xmorph's, without a prior) in the `arena` maze on `SubgoalTask`: a random subgoal 0.25 to 1 cell
+away in a random direction; reward = progress towards it (cells) times `progress_scale`, a bonus when it is
+reached (and a new subgoal is drawn from there), a small bonus per upright step, a small control cost, and a
+penalty when the body flips, which also ends the episode. The policy sees the body's observation and the relative subgoal vector in cells.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from xmorph.policy import GaussianMLPPolicy, load_policy_module, policy_entry, relative_goal_obs, save_policy
+from xmorph.registration import make_maze_env
+from xmorph.runs import Run
+from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, ppo_update
+from xmorph.sail.rollout import collect
+
+
+class SubgoalTask(gym.Wrapper):
+    """Replaces the maze's goal by nearby random subgoals; ``desired_goal`` is the current subgoal (metres)."""
+
+    def __init__(self, env: gym.Env, subgoal_min: float = 0.25, subgoal_max: float = 1.0,
+                 reach_radius: float = 0.15, progress_scale: float = 10.0, reach_bonus: float = 1.0,
+                 ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05):
+        super().__init__(env)
+        self.maze_env = env.unwrapped
+        self.cell = self.maze_env.cell_size
+        self.subgoal_min, self.subgoal_max = subgoal_min, subgoal_max
+        self.reach_radius, self.progress_scale, self.reach_bonus = reach_radius, progress_scale, reach_bonus
+        self.ctrl_cost, self.flip_penalty, self.alive_bonus = ctrl_cost, flip_penalty, alive_bonus
+        self.subgoal = np.zeros(2)
+        self._distance = 0.0
+        self.reached = 0
+
+    def _draw(self, position: np.ndarray) -> None:
+        """A subgoal `subgoal_min`..`subgoal_max` cells away that lies on free floor."""
+        maze = self.maze_env.maze_spec
+        here = position / self.cell
+        for _ in range(100):
+            angle = self.np_random.uniform(0, 2 * np.pi)
+            r = self.np_random.uniform(self.subgoal_min, self.subgoal_max)
+            goal = here + r * np.array([np.cos(angle), np.sin(angle)])
+            if all(maze.is_free(maze.cell_of(goal + d)) for d in ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))):
+                break
+        self.subgoal = goal * self.cell
+        self._distance = float(np.linalg.norm(goal - here))
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.reached = 0
+        self._draw(obs["achieved_goal"])
+        obs["desired_goal"] = self.subgoal.copy()
+        return obs, info
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        here = obs["achieved_goal"]
+        distance = float(np.linalg.norm(self.subgoal - here)) / self.cell
+        reward = (self.progress_scale * (self._distance - distance) + self.alive_bonus
+                  - self.ctrl_cost * float(np.square(action).sum()))
+        self._distance = distance
+        if distance < self.reach_radius:
+            reward += self.reach_bonus
+            self.reached += 1
+            self._draw(here)
+        if info["flipped"]:
+            reward -= self.flip_penalty
+        obs["desired_goal"] = self.subgoal.copy()
+        info = {**info, "success": self.reached > 0, "subgoals_reached": self.reached}
+        return obs, reward, terminated, truncated, info
+
+
+@dataclass
+class ControllerConfig:
+    morphology: str = "ant"
+    maze: str = "arena"
+    steps: int = 2_000_000
+    steps_per_iteration: int = 4096
+    seed: int = 0
+    subgoal_min: float = 0.25
+    subgoal_max: float = 1.0
+    reach_radius: float = 0.15
+    progress_scale: float = 10.0
+    reach_bonus: float = 1.0
+    ctrl_cost: float = 0.01
+    flip_penalty: float = 2.0
+    alive_bonus: float = 0.05
+    """Per step upright: without it a body paying control costs would rather flip and end the episode."""
+    hidden: tuple[int, ...] = (256, 256)
+    init_log_std: float = -0.5
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
+    eval_every: int = 20
+    eval_episodes: int = 30
+    checkpoint_every: int = 10
+    torch_threads: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ControllerConfig:
+        d = dict(d)
+        d["ppo"] = PPOConfig(**d.get("ppo", {}))
+        d["hidden"] = tuple(d.get("hidden", (256, 256)))
+        return cls(**d)
+
+
+def make_task(cfg: ControllerConfig) -> SubgoalTask:
+    env = make_maze_env(cfg.morphology, cfg.maze, continuing_task=True)
+    return SubgoalTask(env, cfg.subgoal_min, cfg.subgoal_max, cfg.reach_radius, cfg.progress_scale,
+                       cfg.reach_bonus, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus)
+
+
+def reach_accuracy(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: int = 50, distance: float = 1.0,
+                   max_steps: int = 100, seed: int = 10_000) -> dict[str, float]:
+    """Fraction of subgoals `distance` cells away reached (within `reach_radius`) in `max_steps` steps."""
+    env = make_task(dataclasses.replace(cfg, subgoal_min=distance, subgoal_max=distance))
+    reached, steps, flips, final = 0, [], 0, []
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        for t in range(max_steps):
+            obs, _, terminated, truncated, info = env.step(policy.act(obs))
+            if info["subgoals_reached"] > 0:
+                reached += 1
+                steps.append(t + 1)
+                break
+            if terminated or truncated:
+                flips += int(info["flipped"])
+                break
+        else:
+            final.append(env._distance)
+    env.close()
+    return {"reach_rate": reached / episodes, "mean_steps": float(np.mean(steps)) if steps else None,
+            "flip_rate": flips / episodes, "subgoal_distance_cells": distance, "max_steps": max_steps,
+            "mean_final_distance_unreached": float(np.mean(final)) if final else None}
+
+
+def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = False,
+                     progress: bool = True) -> GaussianMLPPolicy:
+    """PPO on `SubgoalTask`; checkpoints in `run_dir`, resumable. Returns the trained policy."""
+    run = Run(run_dir, cfg.to_dict(), resume=resume)
+    if resume:
+        cfg = ControllerConfig.from_dict(run.config)
+    if cfg.torch_threads:
+        torch.set_num_threads(cfg.torch_threads)
+    torch.manual_seed(cfg.seed)
+    env = make_task(cfg)
+    cell = env.cell
+    obs_dim = env.observation_space["observation"].shape[0] + 2
+    act_dim = env.action_space.shape[0]
+    ac = ActorCritic(obs_dim, act_dim, hidden=cfg.hidden, cell_size=cell, init_log_std=cfg.init_log_std,
+                     goal_input="relative")
+    optimizer = torch.optim.Adam(ac.parameters(), lr=cfg.ppo.lr)
+    iteration, env_steps = 0, 0
+    state = run.load_checkpoint() if resume else None
+    if state is not None:
+        ac.load_state_dict(state["actor_critic"])
+        optimizer.load_state_dict(state["optimizer"])
+        iteration, env_steps = state["iteration"], state["env_steps"]
+        run.truncate_metrics(iteration)
+    else:  # inputs are normalised with statistics of a short random-policy run
+        probe = collect(env, ac.policy, 2048, np.random.default_rng([cfg.seed, 9]),
+                        lambda o: relative_goal_obs(o, cell))
+        ac.policy.normalizer.fit(probe.obs)
+    total = cfg.steps // cfg.steps_per_iteration
+    bar = tqdm(total=total, initial=iteration, desc=f"{cfg.morphology} controller", unit="it", disable=not progress)
+    while iteration < total:
+        iteration += 1
+        start = time.perf_counter()
+        rng = np.random.default_rng([cfg.seed, 2, iteration])
+        gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
+        r = collect(env, ac.policy, cfg.steps_per_iteration, rng, lambda o: relative_goal_obs(o, cell))
+        env_steps += cfg.steps_per_iteration
+        with torch.no_grad():
+            values = ac.v(torch.as_tensor(r.obs)).numpy()
+            next_values = ac.v(torch.as_tensor(r.next_obs)).numpy()
+        adv, ret = gae(r.rewards, values, next_values, r.terminated, r.episode_end, cfg.ppo.gamma,
+                       cfg.ppo.gae_lambda)
+        zeros = torch.zeros(len(r.actions), act_dim)
+        batch = Batch(torch.as_tensor(r.obs), torch.as_tensor(r.actions), torch.as_tensor(r.log_probs),
+                      torch.as_tensor(adv), torch.as_tensor(ret), zeros, torch.ones_like(zeros))
+        stats = ppo_update(ac, optimizer, batch, cfg.ppo, gen)
+        episodes = max(int(r.episode_end.sum()), 1)
+        metrics = {"env_steps": env_steps, "reward_per_step": float(r.rewards.mean()),
+                   "flips_per_episode": float(r.terminated.sum()) / episodes,
+                   "policy_std": float(ac.policy.log_std.exp().mean().detach()),
+                   "iteration_seconds": time.perf_counter() - start, **stats}
+        if iteration % cfg.eval_every == 0 or iteration == total:
+            metrics.update({f"eval/{k}": v for k, v in reach_accuracy(ac.policy, cfg, cfg.eval_episodes).items()
+                            if v is not None})
+        run.log(iteration, **metrics)
+        if iteration % cfg.checkpoint_every == 0 or iteration == total:
+            run.save_checkpoint({"policy": policy_entry(ac.policy), "actor_critic": ac.state_dict(),
+                                 "optimizer": optimizer.state_dict(), "iteration": iteration,
+                                 "env_steps": env_steps}, step=iteration)
+        bar.update(1)
+        bar.set_postfix(reward=f"{metrics['reward_per_step']:.3f}", reach=metrics.get("eval/reach_rate", "-"))
+    bar.close()
+    run.close()
+    env.close()
+    return ac.policy
+
+
+def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, info: dict[str, Any]) -> Path:
+    """Write the controller beside its morphology: controller.pt and controller.json (how it was made)."""
+    folder = Path(folder)
+    path = save_policy(policy, folder / "controller.pt")
+    (folder / "controller.json").write_text(json.dumps({"config": cfg.to_dict(), **info}, indent=2) + "\n")
+    return path
+
+
+def load_controller(path: str | Path) -> GaussianMLPPolicy:
+    return load_policy_module(path)
