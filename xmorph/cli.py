@@ -67,6 +67,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dataset-id", default=None, help="Minari id (default: xmorph/<expert>-<maze>-v0)")
     p.set_defaults(func=cmd_demos)
 
+    p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
+    s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    t = s.add_parser("train", help="train it by PPO in the open arena")
+    t.add_argument("--morphology", default="ant")
+    t.add_argument("--steps", type=int, default=2_000_000)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--name", default=None, help="run folder name under --runs-dir")
+    t.add_argument("--runs-dir", default=RUNS_DIR)
+    t.add_argument("--resume", metavar="RUN", default=None)
+    t.add_argument("--threads", type=int, default=None)
+    e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
+    e.add_argument("path")
+    e.add_argument("--episodes", type=int, default=100)
+    e.add_argument("--distance", type=float, default=1.0, help="subgoal distance in cells (default: 1)")
+    e.add_argument("--ship", metavar="FOLDER", default=None,
+                   help="also write controller.pt and controller.json (with the measured accuracy) to FOLDER")
+    p.set_defaults(func=cmd_controller)
+
     for kind in ("morphologies", "mazes"):
         p = sub.add_parser(kind, help=f"list or show registered {kind}")
         s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
@@ -208,6 +226,50 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")
+    return 0
+
+
+def cmd_controller(args: argparse.Namespace) -> int:
+    from xmorph.errors import XmorphError
+    from xmorph.goal_controller import ControllerConfig, load_controller, reach_accuracy, ship, train_controller
+    from xmorph.runs import Run, default_run_name, latest_checkpoint
+
+    if args.action == "train":
+        if args.resume:
+            train_controller(ControllerConfig(), args.resume, resume=True)
+            return 0
+        import xmorph
+
+        xmorph.get_morphology(args.morphology)
+        cfg = ControllerConfig(morphology=args.morphology, steps=args.steps, seed=args.seed,
+                               torch_threads=args.threads)
+        run_dir = Path(args.runs_dir) / (args.name or default_run_name("controller", args.morphology))
+        print(f"training the {args.morphology} controller for {args.steps} steps; run folder {run_dir}")
+        train_controller(cfg, run_dir)
+        print(f"evaluate it with: xmorph controller evaluate {run_dir}")
+        return 0
+    path = Path(args.path)
+    run_dir = path if path.is_dir() else None
+    if run_dir is not None:
+        path = latest_checkpoint(run_dir)
+        if path is None:
+            raise XmorphError(f"{run_dir} has no checkpoint")
+    policy = load_controller(path)
+    cfg = (ControllerConfig.from_dict(Run(run_dir, resume=True, tensorboard=False).config)
+           if run_dir is not None and (run_dir / "config.yaml").is_file() else ControllerConfig())
+    result = reach_accuracy(policy, cfg, episodes=args.episodes, distance=args.distance)
+    print(yaml.safe_dump(result, sort_keys=False).rstrip())
+    if args.ship:
+        import torch
+
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+        info = {"reach_accuracy": result, "trained_env_steps": blob.get("env_steps"), "source": str(path),
+                "made_by": f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} "
+                           f"--seed {cfg.seed}",
+                "measured_by": f"xmorph controller evaluate {args.path} --episodes {args.episodes} "
+                               f"--distance {args.distance}"}
+        out = ship(policy, cfg, args.ship, info)
+        print(f"wrote {out} and {Path(args.ship) / 'controller.json'}")
     return 0
 
 

@@ -1,0 +1,53 @@
+import numpy as np
+import pytest
+
+import xmorph
+from xmorph.goal_controller import ControllerConfig, SubgoalTask, load_controller, reach_accuracy, train_controller
+from xmorph.policy import relative_goal_obs
+
+
+def test_subgoals_are_nearby_and_on_free_floor():
+    task = SubgoalTask(xmorph.make_maze_env("ant", "arena", continuing_task=True), 0.5, 1.0)
+    maze = task.maze_env.maze_spec
+    for seed in range(20):
+        obs, _ = task.reset(seed=seed)
+        d = np.linalg.norm(obs["desired_goal"] - obs["achieved_goal"]) / task.cell
+        assert 0.5 - 1e-6 <= d <= 1.0 + 1e-6
+        assert maze.is_free(maze.cell_of(obs["desired_goal"] / task.cell))
+
+
+def test_progress_is_rewarded_and_flips_are_penalised():
+    task = SubgoalTask(xmorph.make_maze_env("point", "arena", continuing_task=True), 0.5, 0.5)
+    obs, _ = task.reset(seed=0)
+    toward = np.clip(10 * (obs["desired_goal"] - obs["achieved_goal"]), -1, 1)
+    rewards = [task.step(toward)[1] for _ in range(10)]
+    obs, _ = task.reset(seed=0)
+    away = -np.clip(10 * (obs["desired_goal"] - obs["achieved_goal"]), -1, 1)
+    assert sum(rewards) > 0 > sum(task.step(away)[1] for _ in range(10))
+    x = relative_goal_obs(obs, task.cell)
+    np.testing.assert_allclose(x[-2:], (obs["desired_goal"] - obs["achieved_goal"]) / task.cell)
+
+    ant = SubgoalTask(xmorph.make_maze_env("ant", "arena", continuing_task=True))
+    ant.reset(seed=0)
+    qpos = ant.maze_env.data.qpos.copy()
+    qpos[2], qpos[3:7] = 0.5, [0, 1, 0, 0]
+    ant.maze_env.body_env.set_state(qpos, np.zeros_like(ant.maze_env.data.qvel))
+    _, reward, terminated, _, info = ant.step(np.zeros(8))
+    assert terminated and info["flipped"] and reward < -1.0
+
+
+def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
+    cfg = ControllerConfig(morphology="point", steps=2 * 512, steps_per_iteration=512, eval_every=2,
+                           eval_episodes=2, checkpoint_every=1, hidden=(16,))
+    train_controller(cfg, tmp_path / "c", progress=False)
+    policy = load_controller(tmp_path / "c" / "checkpoints" / "latest.pt")
+    result = reach_accuracy(policy, cfg, episodes=3, max_steps=20)
+    assert 0.0 <= result["reach_rate"] <= 1.0
+    code, out, err = cli("controller", "evaluate", str(tmp_path / "c"), "--episodes", "2", "--ship",
+                         str(tmp_path / "shipped"))
+    assert code == 0, err
+    assert (tmp_path / "shipped" / "controller.pt").is_file() and "reach_rate" in out
+    import json
+
+    info = json.loads((tmp_path / "shipped" / "controller.json").read_text())
+    assert info["trained_env_steps"] == 1024 and "reach_accuracy" in info
