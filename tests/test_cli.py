@@ -28,7 +28,7 @@ def test_user_morphology_dir_flag(cli):
 
 @pytest.mark.parametrize("argv, message", [
     (["morphologies", "show", "octopus"], "unknown morphology 'octopus'; registered morphologies:"),
-    (["mazes", "show", "labyrinth"], "unknown maze 'labyrinth'; registered mazes: large, medium"),
+    (["mazes", "show", "labyrinth"], "unknown maze 'labyrinth'; registered mazes: arena, large, medium"),
     (["train", "--imitator", "octopus"], "unknown morphology 'octopus'"),
     (["demos", "--expert", "point", "--maze", "nowhere", "--out", "x"], "unknown maze 'nowhere'"),
     (["evaluate", "no/such/thing", "--episodes", "1"], "no policy 'no/such/thing'"),

@@ -57,5 +57,5 @@ def test_bad_maps_are_rejected_with_the_field(grid, problem):
 
 
 def test_unknown_maze_lists_known():
-    with pytest.raises(XmorphError, match="registered mazes: large, medium.*umaze"):
+    with pytest.raises(XmorphError, match="registered mazes: arena, large, medium.*umaze"):
         get_maze("labyrinth")

@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
-from xmorph.errors import SpecError, UnknownNameError, XmorphError
+from xmorph.errors import SpecError
+from xmorph.registry import SpecRegistry, read_yaml
 
 BUILTIN_DIR = Path(__file__).resolve().parent.parent / "mazes"
 PATH_ENV_VAR = "XMORPH_MAZE_PATH"
@@ -125,20 +125,23 @@ class Maze:
 # Registry
 # --------------------------------------------------------------------------------------------------------------
 
-_REGISTRY: dict[str, Maze] = {}
-_LOADED_DIRS: set[Path] = set()
+def _load_dir(directory: Path) -> None:
+    load_maze_dir(directory)
+
+
+REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", BUILTIN_DIR, PATH_ENV_VAR, _load_dir)
 
 
 def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = None, /, **fields: Any) -> Maze:
     """Register a maze from a `Maze`, a mapping of YAML fields, keyword fields, or a YAML path."""
     if isinstance(spec, (str, os.PathLike)):
         path = Path(spec)
-        maze = maze_from_dict(_read_yaml(path), source=str(path))
+        maze = maze_from_dict(read_yaml(path), source=str(path))
     else:
         if spec is None:
             spec = fields
         maze = spec if isinstance(spec, Maze) else maze_from_dict(dict(spec), source="<python>")
-    _REGISTRY[maze.name] = maze
+    REGISTRY.add(maze)
     from xmorph import registration
 
     registration.register_maze_envs(mazes=[maze.name])
@@ -146,43 +149,16 @@ def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = No
 
 
 def get_maze(name: str | Maze) -> Maze:
-    if isinstance(name, Maze):
-        return name
-    _ensure_loaded()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise UnknownNameError("maze", name, _REGISTRY) from None
+    return name if isinstance(name, Maze) else REGISTRY.get(name)
 
 
 def list_mazes() -> list[str]:
-    _ensure_loaded()
-    return sorted(_REGISTRY)
+    return REGISTRY.names()
 
 
 def load_maze_dir(directory: str | os.PathLike) -> list[Maze]:
-    directory = Path(directory).resolve()
-    if not directory.is_dir():
-        raise XmorphError(f"maze folder {directory} does not exist")
-    _LOADED_DIRS.add(directory)
+    directory = REGISTRY.mark_loaded(directory)
     return [register_maze(p) for p in sorted(directory.glob("*.yaml")) + sorted(directory.glob("*.yml"))]
-
-
-def _ensure_loaded() -> None:
-    dirs = [BUILTIN_DIR] + [Path(p) for p in os.environ.get(PATH_ENV_VAR, "").split(os.pathsep) if p]
-    for d in dirs:
-        if d.resolve() not in _LOADED_DIRS:
-            load_maze_dir(d)
-
-
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise XmorphError(f"{path}: is not valid YAML ({getattr(exc, 'problem', exc)})") from None
-    if not isinstance(data, dict):
-        raise XmorphError(f"{path}: expected a mapping of fields at the top level")
-    return data
 
 
 def maze_from_dict(data: dict[str, Any], source: str) -> Maze:

@@ -36,10 +36,10 @@ from typing import Any
 
 import mujoco
 import numpy as np
-import yaml
 from dm_control import mjcf
 
 from xmorph.errors import SpecError, UnknownNameError, XmorphError
+from xmorph.registry import SpecRegistry, read_yaml
 
 #: The built-in morphology folder of this repository (an editable install keeps it next to the package).
 BUILTIN_DIR = Path(__file__).resolve().parent.parent / "morphologies"
@@ -167,8 +167,11 @@ class Morphology:
 # Registry (shaped like gymnasium.register / gymnasium.make)
 # --------------------------------------------------------------------------------------------------------------
 
-_REGISTRY: dict[str, Morphology] = {}
-_LOADED_DIRS: set[Path] = set()
+def _load_dir(directory: Path) -> None:
+    load_morphology_dir(directory)
+
+
+REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", BUILTIN_DIR, PATH_ENV_VAR, _load_dir)
 
 
 def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike | None = None, /,
@@ -185,35 +188,25 @@ def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike
     elif fields:
         raise TypeError("pass either a spec or keyword fields, not both")
     morph = spec if isinstance(spec, Morphology) else morphology_from_dict(dict(spec), source="<python>")
-    _REGISTRY[morph.name] = morph
+    REGISTRY.add(morph)
     _on_register(morph.name)
     return morph
 
 
 def get_morphology(name: str | Morphology) -> Morphology:
-    if isinstance(name, Morphology):
-        return name
-    _ensure_loaded()
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise UnknownNameError("morphology", name, _REGISTRY) from None
+    return name if isinstance(name, Morphology) else REGISTRY.get(name)
 
 
 def list_morphologies() -> list[str]:
-    _ensure_loaded()
-    return sorted(_REGISTRY)
+    return REGISTRY.names()
 
 
 def load_morphology_dir(directory: str | os.PathLike) -> list[Morphology]:
     """Register every ``*.yaml`` in a folder (bases first, whatever the file order)."""
-    directory = Path(directory).resolve()
-    if not directory.is_dir():
-        raise XmorphError(f"morphology folder {directory} does not exist")
-    _LOADED_DIRS.add(directory)
+    directory = REGISTRY.mark_loaded(directory)
     raw = {}
     for path in sorted(directory.glob("*.yaml")) + sorted(directory.glob("*.yml")):
-        data = _read_yaml(path)
+        data = read_yaml(path)
         raw[_require(data, "name", str(path))] = (data, path)
     registered = []
     pending = dict(raw)
@@ -229,16 +222,7 @@ def load_morphology_dir(directory: str | os.PathLike) -> list[Morphology]:
 
 
 def _register_yaml(path: Path) -> Morphology:
-    data = _read_yaml(path)
-    return register_morphology(morphology_from_dict(data, source=str(path)))
-
-
-def _ensure_loaded() -> None:
-    """Load the built-in folder and the folders in $XMORPH_MORPHOLOGY_PATH once."""
-    dirs = [BUILTIN_DIR] + [Path(p) for p in os.environ.get(PATH_ENV_VAR, "").split(os.pathsep) if p]
-    for d in dirs:
-        if d.resolve() not in _LOADED_DIRS:
-            load_morphology_dir(d)
+    return register_morphology(morphology_from_dict(read_yaml(path), source=str(path)))
 
 
 def _on_register(name: str) -> None:
@@ -279,11 +263,11 @@ def morphology_from_dict(data: dict[str, Any], source: str) -> Morphology:
 
     base_name = data.get("base")
     if base_name is not None:
-        if base_name not in _REGISTRY:
-            _ensure_loaded()
-        base = _REGISTRY.get(base_name)
+        if base_name not in REGISTRY.specs:
+            REGISTRY.ensure_loaded()
+        base = REGISTRY.specs.get(base_name)
         if base is None:
-            raise SpecError(source, "base", str(UnknownNameError("morphology", base_name, _REGISTRY)))
+            raise SpecError(source, "base", str(UnknownNameError("morphology", base_name, REGISTRY.specs)))
         merged = {f.name: getattr(base, f.name) for f in dataclasses.fields(Morphology)}
         merged["modify"] = compose_modifiers(base.modify, data.pop("modify", {}) or {}, source)
         merged["description"] = ""
@@ -345,18 +329,6 @@ def import_object(spec: str, where: str) -> Any:
         return getattr(importlib.import_module(module_name), attr)
     except (ImportError, AttributeError) as exc:
         raise XmorphError(f"{where}: cannot import {spec!r} ({exc})") from None
-
-
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" line {mark.line + 1}" if mark else ""
-        raise XmorphError(f"{path}:{where} is not valid YAML ({getattr(exc, 'problem', exc)})") from None
-    if not isinstance(data, dict):
-        raise XmorphError(f"{path}: expected a mapping of fields at the top level")
-    return data
 
 
 def _require(data: Mapping[str, Any], key: str, source: str) -> Any:
