@@ -37,6 +37,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", metavar="RUN", default=None, help="continue a killed run from its last checkpoint")
     p.add_argument("--threads", type=int, default=None,
                    help="torch CPU threads (default: torch's; use 1 when runs share a machine)")
+    p.add_argument("--controller", default=None,
+                   help="the imitator's goal-conditioned controller (default: the one shipped with it)")
     g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
     g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae)")
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
@@ -136,15 +138,22 @@ def cmd_train(args: argparse.Namespace) -> int:
     for name in (args.expert, args.imitator):
         xmorph.get_morphology(name)
     xmorph.get_maze(args.maze)
+    controller = None
     if args.expert != args.imitator:
-        raise XmorphError(f"cross-morphology training ({args.expert} -> {args.imitator}) needs the imitator's "
-                          "goal-conditioned controller, which is not in this version yet; same-body training "
-                          f"works now, e.g. --expert {args.expert} --imitator {args.expert}")
+        controller = args.controller or _shipped_controller(args.imitator)
+        if controller is None:
+            raise XmorphError(
+                f"cross-morphology training ({args.expert} -> {args.imitator}) needs a goal-conditioned controller "
+                f"of the {args.imitator}, and none is shipped yet: train one with `xmorph controller train "
+                f"--morphology {args.imitator}`, ship it with `xmorph controller evaluate RUN --ship "
+                f"morphologies/{args.imitator}`, or pass --controller PATH; same-body training works as it is, "
+                f"e.g. --expert {args.expert} --imitator {args.expert}")
+        print(f"using the {args.imitator} controller {controller}")
     overrides = {"predictor": args.predictor, "beta": args.beta, "sigma": args.sigma, "kl_coef": args.kl_coef,
                  "lookahead": args.lookahead, "iterations": args.iterations}
     config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
                         num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
-                        use_kl=not args.no_kl, torch_threads=args.threads,
+                        use_kl=not args.no_kl, torch_threads=args.threads, controller=controller,
                         **{k: v for k, v in overrides.items() if v is not None})
     run_dir = Path(args.runs_dir) / (args.name or default_run_name("sail", args.expert, args.imitator, args.maze))
     print(f"training {args.expert} -> {args.imitator} in {args.maze}; run folder {run_dir}")
@@ -152,6 +161,17 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"run {run_dir}: {_final_line(metrics)}")
     print(f"evaluate it with: xmorph evaluate {run_dir} --episodes 100")
     return 0
+
+
+def _shipped_controller(morphology: str) -> str | None:
+    """The controller shipped beside a morphology's YAML, in <folder>/<name>/controller.pt, if any."""
+    import xmorph
+
+    morph = xmorph.get_morphology(morphology)
+    if morph.source.startswith("<"):
+        return None
+    path = Path(morph.source).parent / morph.name / "controller.pt"
+    return str(path) if path.is_file() else None
 
 
 def _final_line(metrics: dict[str, Any]) -> str:

@@ -75,27 +75,12 @@ def transitions(states: Sequence[np.ndarray], actions: Sequence[np.ndarray], spa
     return np.concatenate(S), np.concatenate(T), np.concatenate(A)
 
 
-class InverseDynamics(nn.Module):
-    def __init__(self, state_dim: int, act_dim: int, space: StateSpace, hidden: int = 256, blocks: int = 2,
-                 capacity: int = 200_000, lr: float = 1e-3):
-        super().__init__()
-        self.space = space
-        self.state_norm = Normalizer(state_dim)
-        self.target_norm = Normalizer(space.dim)
-        self.inp = nn.Linear(state_dim + space.dim, hidden)
-        self.blocks = nn.Sequential(*[_ResidualBlock(hidden) for _ in range(blocks)])
-        self.out = nn.Linear(hidden, act_dim)
-        self.replay = TransitionReplay(state_dim, space.dim, act_dim, capacity)
+class _LearnsFromReplay(nn.Module):
+    """An inverse model g(s, target) -> a that is fit by MSE on a replay of the imitator's transitions."""
+
+    def _setup_replay(self, state_dim: int, target_dim: int, act_dim: int, capacity: int, lr: float) -> None:
+        self.replay = TransitionReplay(state_dim, target_dim, act_dim, capacity)
         self.optimizer = torch.optim.Adam(self.parameters(), lr=lr)
-
-    def forward(self, s: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-        offset = self.target_norm(target) - self.target_norm(self.space(s))
-        x = torch.cat([self.state_norm(s), offset], dim=-1)
-        return self.out(self.blocks(F.relu(self.inp(x))))
-
-    def fit_normalizers(self, states: np.ndarray) -> None:
-        self.state_norm.fit(states)
-        self.target_norm.fit(self.space(np.asarray(states)))
 
     def add(self, states: np.ndarray, targets: np.ndarray, actions: np.ndarray) -> None:
         self.replay.add(states, targets, actions)
@@ -116,3 +101,49 @@ class InverseDynamics(nn.Module):
     def error(self, states: np.ndarray, targets: np.ndarray, actions: np.ndarray) -> float:
         """Mean absolute action error on held-out transitions."""
         return float((self(as_tensor(states), as_tensor(targets)) - as_tensor(actions)).abs().mean())
+
+
+class InverseDynamics(_LearnsFromReplay):
+    def __init__(self, state_dim: int, act_dim: int, space: StateSpace, hidden: int = 256, blocks: int = 2,
+                 capacity: int = 200_000, lr: float = 1e-3):
+        super().__init__()
+        self.space = space
+        self.state_norm = Normalizer(state_dim)
+        self.target_norm = Normalizer(space.dim)
+        self.inp = nn.Linear(state_dim + space.dim, hidden)
+        self.blocks = nn.Sequential(*[_ResidualBlock(hidden) for _ in range(blocks)])
+        self.out = nn.Linear(hidden, act_dim)
+        self._setup_replay(state_dim, space.dim, act_dim, capacity, lr)
+
+    def forward(self, s: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        offset = self.target_norm(target) - self.target_norm(self.space(s))
+        x = torch.cat([self.state_norm(s), offset], dim=-1)
+        return self.out(self.blocks(F.relu(self.inp(x))))
+
+    def fit_normalizers(self, states: np.ndarray) -> None:
+        self.state_norm.fit(states)
+        self.target_norm.fit(self.space(np.asarray(states)))
+
+
+class GoalControllerInverse(_LearnsFromReplay):
+    """A body's goal-conditioned controller (`xmorph.goal_controller`) as the inverse model g_m(s, subgoal).
+
+    The target is a goal-space subgoal (cells); the controller sees the body's observation and the subgoal
+    relative to the body. It is fine-tuned online like the plain inverse model, by hindsight: the position the
+    body actually reached k steps later is the subgoal its action was good for.
+    """
+
+    def __init__(self, controller: nn.Module, state_dim: int, act_dim: int, cell_size: float,
+                 goal_in_observation: bool, capacity: int = 200_000, lr: float = 1e-4):
+        super().__init__()
+        self.controller = controller
+        self.cell_size, self.goal_in_observation = cell_size, goal_in_observation
+        self._setup_replay(state_dim, 2, act_dim, capacity, lr)
+
+    def forward(self, s: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        observation = s if self.goal_in_observation else s[..., 2:]
+        relative = target - s[..., :2] / self.cell_size
+        return self.controller(torch.cat([observation, relative], dim=-1))[0]
+
+    def fit_normalizers(self, states: np.ndarray) -> None:
+        """The controller keeps the normalisation it was trained with."""

@@ -1,7 +1,8 @@
 """The SAIL trainer: Algorithm 1 of the paper, top to bottom.
 
+    pre-train the state predictor f    (expert state sequences)
     pre-train the inverse dynamics g   (exploration transitions; plus demonstrations if the body is the same)
-    pre-train the state predictor f    (expert state sequences)  -> action prior N(g(s, f(s)), sigma^2)
+                                       -> action prior N(g(s, f(s)), sigma^2)
     pre-train the policy on the prior  (mean and log-std)        -> "init"
     for each iteration:
         collect 2048 steps with the stochastic policy
@@ -34,7 +35,7 @@ from xmorph.policy import flatten_goal_obs, policy_entry, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
-from xmorph.sail.inverse import InverseDynamics, transitions
+from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
 from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, ppo_update
 from xmorph.sail.rollout import Rollout, collect
@@ -68,6 +69,9 @@ class SAILConfig:
     predictor_epochs: int = 100
 
     # Inverse dynamics g
+    controller: str | None = None
+    """A goal-conditioned controller checkpoint of the imitator's body (`xmorph controller`): used as g when
+    the expert is another body, then fine-tuned online. Without one, g is a fresh `InverseDynamics`."""
     explore_steps: int = 20_000
     """Env steps of an exploratory policy (random actions held for `explore_hold` steps) for pre-training g."""
     explore_hold: int = 5
@@ -158,8 +162,14 @@ class SAILTrainer:
         self.expert_states = np.concatenate([self._expert_sail_states(d) for d in self.demos])
         self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta,
                                         lookahead=cfg.lookahead, residual=cfg.residual)
-        self.inverse = InverseDynamics(self.state_dim, self.act_dim, self.space, hidden=cfg.inverse_hidden,
-                                       capacity=cfg.inverse_capacity)
+        if cfg.controller:
+            from xmorph.goal_controller import load_controller
+
+            self.inverse = GoalControllerInverse(load_controller(cfg.controller), self.state_dim, self.act_dim,
+                                                 self.cell_size, self.goal_in_obs, capacity=cfg.inverse_capacity)
+        else:
+            self.inverse = InverseDynamics(self.state_dim, self.act_dim, self.space, hidden=cfg.inverse_hidden,
+                                           capacity=cfg.inverse_capacity)
         self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma)
         self.critic = WassersteinCritic(self.space.dim, gp_weight=cfg.gp_weight,
                                         reward_scale=cfg.reward_scale or 1.0 / self.time_limit)
@@ -177,10 +187,11 @@ class SAILTrainer:
         if resume and self.load():
             tqdm.write(f"resumed {self.run.path} at iteration {self.iteration}")
         else:
-            with self._timed("pretrain_inverse"):
-                self.pretrain_inverse_dynamics()
+            # f before g: the two are independent for one body, and a goal-conditioned g explores by the prior.
             with self._timed("pretrain_predictor"):
                 self.pretrain_state_predictor()
+            with self._timed("pretrain_inverse"):
+                self.pretrain_inverse_dynamics()
             with self._timed("pretrain_policy"):
                 self.pretrain_policy()
             init = self.evaluate()
@@ -218,10 +229,19 @@ class SAILTrainer:
 
     # ---- pre-training ---------------------------------------------------------------------------------------
     def pretrain_inverse_dynamics(self) -> None:
-        """g on exploratory transitions of the imitator, plus the demonstrations when the body is the same."""
+        """g on exploratory transitions of the imitator, plus the demonstrations when the body is the same.
+
+        With a goal-conditioned controller as g, the exploration follows the prior (the controller steered at
+        the state predictor's subgoals, with noise), so the transitions are those the maze task will see."""
         cfg = self.cfg
         rng = np.random.default_rng([cfg.seed, 1])
-        segments = self._explore(cfg.explore_steps, rng)
+        behaviour = None
+        if cfg.controller:
+            def behaviour(obs: dict[str, np.ndarray]) -> np.ndarray:
+                state = torch.as_tensor(self._state(obs), dtype=torch.float32)
+                return self.prior.mean(state).numpy() + cfg.sigma * rng.standard_normal(self.act_dim)
+
+        segments = self._explore(cfg.explore_steps, rng, behaviour)
         self.pretrain_env_steps += cfg.explore_steps
         states = [s for s, _ in segments]
         actions = [a for _, a in segments]
@@ -324,13 +344,15 @@ class SAILTrainer:
         return np.random.default_rng(seed), torch.Generator().manual_seed(
             int(np.random.SeedSequence(seed).generate_state(1)[0]))
 
-    def _explore(self, steps: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Random actions, each held for `explore_hold` steps, in the imitator's maze."""
+    def _explore(self, steps: int, rng: np.random.Generator, behaviour=None) -> list[tuple[np.ndarray, np.ndarray]]:
+        """`behaviour(obs)`, or random actions each held for `explore_hold` steps, in the imitator's maze."""
         segments, states, actions, obs_list = [], [], [], []
         obs, _ = self.env.reset(seed=int(rng.integers(2**31)))
         action = rng.uniform(-1, 1, self.act_dim)
         for t in range(steps):
-            if t % self.cfg.explore_hold == 0:
+            if behaviour is not None:
+                action = np.clip(behaviour(obs), -1.0, 1.0)
+            elif t % self.cfg.explore_hold == 0:
                 action = rng.uniform(-1, 1, self.act_dim)
             states.append(self._state(obs))
             obs_list.append(flatten_goal_obs(obs, self.cell_size))
