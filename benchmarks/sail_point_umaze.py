@@ -3,7 +3,7 @@
     python benchmarks/sail_point_umaze.py [--iterations 500] [--seed 0] [--prior default|weak]
 
 `default` is xmorph's default configuration (50 scripted demonstrations, g pre-trained on exploration and
-demonstrations, 5-step lookahead); `weak` is the CI learning test's deliberately weak prior (5 demonstrations,
+demonstrations, one-step prediction); `weak` is the CI learning test's deliberately weak prior (5 demonstrations,
 2k exploration steps, no demonstration actions for g, one-step lookahead). Runs write to
 runs/bench-sail-point-<prior>-s<seed>/ and resume if killed; the result goes to
 benchmarks/results/sail_point_umaze_<prior>_s<seed>.json.

@@ -63,8 +63,11 @@ class SAILConfig:
     predictor: str = "vae"
     """'vae' (the paper) or 'mlp' (the ablation 'None' of Table 3)."""
     beta: float = 0.05
-    lookahead: int = 5
-    """Predict k control steps ahead (k=1 is the paper's next state)."""
+    lookahead: int = 1
+    """Predict k control steps ahead (k=1 is the paper's next state). For one body keep 1: with k > 1 the
+    action that leads from s_t to s_t+k is ambiguous and g, refit on the policy's own rollouts, drifts
+    (measured: point -> point, the Wasserstein estimate grew from 0.5 to 1.4 over 30 iterations with k=5 and
+    stayed at 0.07 with k=1). k > 1 is for subgoals handed to another body's goal-conditioned controller."""
     residual: bool = True
     predictor_epochs: int = 100
 
