@@ -62,8 +62,20 @@ def _relative(path: str) -> str:
         return path
 
 
+_AT_START: dict[str, Any] | None = None
+
+
+def record_start() -> None:
+    """Snapshot the commit and command when the benchmark starts (its code is imported then; commits made while
+    it runs must not be credited with its results)."""
+    global _AT_START
+    _AT_START = provenance()
+
+
 def write_result(name: str, data: dict[str, Any]) -> Path:
     RESULTS.mkdir(parents=True, exist_ok=True)
     path = RESULTS / f"{name}.json"
-    path.write_text(json.dumps({**provenance(), **data}, indent=2) + "\n")
+    info = dict(_AT_START or provenance())
+    info["date_finished"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+    path.write_text(json.dumps({**info, **data}, indent=2) + "\n")
     return path

@@ -10,7 +10,7 @@ import time
 
 
 import xmorph
-from benchmarks.common import env_step_rate, write_result
+from benchmarks.common import env_step_rate, record_start, write_result
 from xmorph.evaluate import evaluate_policy
 from xmorph.experts import make_expert
 
@@ -20,6 +20,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--noise", type=float, default=0.1)
     args = parser.parse_args()
+    record_start()
     results = {}
     for maze in ("umaze", "medium", "large"):
         env = xmorph.make_maze_env("point", maze)

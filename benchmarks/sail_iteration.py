@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from benchmarks.common import env_step_rate, write_result
+from benchmarks.common import env_step_rate, record_start, write_result
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
@@ -66,6 +66,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--iterations", type=int, default=3)
     args = parser.parse_args()
+    record_start()
     run_dir = Path("runs") / "bench-sail-iteration"
     shutil.rmtree(run_dir, ignore_errors=True)
     cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, num_demos=50,

@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 import xmorph
-from benchmarks.common import write_result
+from benchmarks.common import record_start, write_result
 from xmorph.evaluate import evaluate_policy
 from xmorph.policy import load_policy, policy_from_entry
 from xmorph.sail.trainer import SAILConfig, train
@@ -35,6 +35,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: torch's)")
     args = parser.parse_args()
+    record_start()
     run_dir = Path("runs") / f"bench-sail-point-{args.prior}-s{args.seed}"
     config = SAILConfig(expert="point", imitator="point", maze="umaze", iterations=args.iterations,
                         seed=args.seed, eval_every=10, eval_episodes=20, checkpoint_every=10,

@@ -54,11 +54,27 @@ def test_broken_mjcf_via_cli_says_it_does_not_compile(cli, tmp_path):
     assert code == 2 and "does not compile" in err and "Traceback" not in err
 
 
-def test_cross_morphology_train_says_clearly_it_is_not_there_yet():
-    """The README's main command, as a user runs it: a clear line and exit code 2, no traceback."""
-    proc = subprocess.run([sys.executable, "-m", "xmorph.cli", "train", "--expert", "point", "--imitator", "ant"],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "xmorph: error:" in proc.stderr
+def test_cross_morphology_train_without_a_controller_says_how_to_get_one(cli):
+    """A body with no shipped goal-conditioned controller: one clear line and exit code 2, no traceback."""
+    import xmorph
+
+    xmorph.register_morphology(name="t_bare_ant", base="ant")  # registered in Python: nothing shipped beside it
+    code, _, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant")
+    assert code == 2 and "xmorph controller train --morphology t_bare_ant" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_train_with_a_missing_controller_file_is_a_clear_error(cli, tmp_path):
+    code, _, err = cli("train", "--expert", "point", "--imitator", "ant", "--controller", str(tmp_path / "no.pt"),
+                       "--num-demos", "1", "--runs-dir", str(tmp_path))
+    assert code == 2 and "no.pt" in err and "Traceback" not in err
+
+
+def test_main_command_runs_as_a_user_runs_it():
+    """`xmorph train --help` from a shell, as the README's first command is: the entry point itself works."""
+    proc = subprocess.run([sys.executable, "-m", "xmorph.cli", "train", "--help"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and "--imitator" in proc.stdout
 
 
 def test_demos_then_evaluate(cli, tmp_path, monkeypatch):

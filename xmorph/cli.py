@@ -140,6 +140,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     xmorph.get_maze(args.maze)
     controller = None
     if args.expert != args.imitator:
+        if args.controller and not Path(args.controller).is_file():
+            raise XmorphError(f"--controller {args.controller}: no such file")
         controller = args.controller or _shipped_controller(args.imitator)
         if controller is None:
             raise XmorphError(
