@@ -54,6 +54,11 @@ class Run:
         self._writer = None
         self._csv_columns: list[str] | None = None
 
+    def update_config(self, config: dict[str, Any]) -> None:
+        """Rewrite config.yaml once values resolved at start-up (from the data, say) are known."""
+        self.config = dict(config)
+        _atomic_write_text(self.path / "config.yaml", yaml.safe_dump(self.config, sort_keys=False))
+
     # ---- metrics ------------------------------------------------------------------------------------------
     def log(self, step: int, **metrics: float) -> None:
         row = {"step": int(step), **{k: _plain(v) for k, v in metrics.items()}}

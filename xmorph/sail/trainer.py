@@ -68,6 +68,9 @@ class SAILConfig:
     action that leads from s_t to s_t+k is ambiguous and g, refit on the policy's own rollouts, drifts
     (measured: point -> point, the Wasserstein estimate grew from 0.5 to 1.4 over 30 iterations with k=5 and
     stayed at 0.07 with k=1). k > 1 is for subgoals handed to another body's goal-conditioned controller."""
+    subgoal_cells: float | None = None
+    """If set, the lookahead is chosen so that the expert moves this far (goal-space cells) in k steps on
+    average: subgoals defined in distance, for bodies that run at different control rates."""
     residual: bool = True
     predictor_epochs: int = 100
 
@@ -162,6 +165,9 @@ class SAILTrainer:
                       else StateSpace.goal(self.cell_size))
 
         self.demos = self._load_demos()
+        if cfg.subgoal_cells:
+            step = np.mean(np.concatenate([np.linalg.norm(np.diff(d.positions, axis=0), axis=1) for d in self.demos]))
+            self.cfg = cfg = dataclasses.replace(cfg, lookahead=max(1, int(round(cfg.subgoal_cells / step))))
         self.expert_states = np.concatenate([self._expert_sail_states(d) for d in self.demos])
         self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta,
                                         lookahead=cfg.lookahead, residual=cfg.residual)
@@ -436,6 +442,8 @@ def train(config: SAILConfig, run_dir: str | Path, resume: bool = False, progres
     else:
         run = Run(run_dir, config.resolved().to_dict())
     trainer = SAILTrainer(config, run)
+    if not resume:
+        run.update_config(trainer.cfg.to_dict())  # e.g. the lookahead chosen from `subgoal_cells`
     try:
         return trainer.train(resume=resume, progress=progress)
     finally:
