@@ -1,0 +1,80 @@
+"""Cross-morphology SAIL: an ant crossing the U-maze from point-mass demonstrations (the paper's Section 5.1.2).
+
+    python benchmarks/antmaze_sail.py [--iterations 300] [--seed 0]
+
+Trains `xmorph train --expert point --imitator ant` with the shipped ant controller into
+runs/sail-point-ant-s<seed>/ (resuming it if it exists), evaluates the pre-trained policy (the paper's "init")
+and the final one over 100 episodes each, and writes benchmarks/results/antmaze_sail_s<seed>.json and a PNG of the
+learning curve.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import torch
+
+import xmorph
+from benchmarks.common import RESULTS, record_start, write_result
+from xmorph.cli import _shipped_controller
+from xmorph.evaluate import evaluate_policy
+from xmorph.policy import load_policy, policy_from_entry
+from xmorph.sail.trainer import SAILConfig, train
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--iterations", type=int, default=300)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--threads", type=int, default=None)
+    args = parser.parse_args()
+    record_start()
+    run_dir = Path("runs") / f"sail-point-ant-s{args.seed}"
+    config = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, seed=args.seed,
+                        controller=_shipped_controller("ant"), subgoal_cells=0.5, torch_threads=args.threads)
+    start = time.perf_counter()
+    train(config, run_dir, resume=(run_dir / "config.yaml").is_file())
+    wall = time.perf_counter() - start
+    env = xmorph.make_maze_env("ant", "umaze")
+    last = torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
+    init = evaluate_policy(load_policy(run_dir / "checkpoints" / "pretrained.pt"), env, episodes=args.episodes,
+                           progress=False)
+    final = evaluate_policy(policy_from_entry(last["policy"]).act, env, episodes=args.episodes, progress=False)
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
+              "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
+    name = f"antmaze_sail_s{args.seed}"
+    result = {"run_dir": str(run_dir), "config": json.loads(json.dumps(config.resolved().to_dict())),
+              "init": init.to_dict(), "final": final.to_dict(), "sail_env_steps": last["env_steps"],
+              "pretrain_env_steps": last["pretrain_env_steps"],
+              "controller_env_steps": json.loads(Path(_shipped_controller("ant")).with_suffix(".json")
+                                                 .read_text()).get("trained_env_steps"),
+              "seconds_per_phase": last["timings"], "wall_seconds_this_invocation": wall, "learning_curve": curve}
+    path = write_result(name, result)
+    _plot(curve, RESULTS / f"{name}.png")
+    print(f"init: {init.summary()}\nfinal: {final.summary()}\nwrote {path}")
+
+
+def _plot(curve: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3), dpi=120)
+    ax.plot([c["env_steps"] for c in curve], [c["success_rate"] for c in curve], marker="o", ms=3)
+    ax.set_xlabel("ant env steps (SAIL)")
+    ax.set_ylabel("success rate (20 episodes)")
+    ax.set_ylim(0, 1)
+    ax.set_title("point -> ant, U-maze", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
