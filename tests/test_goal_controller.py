@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 
 import xmorph
 from xmorph.goal_controller import ControllerConfig, SubgoalTask, load_controller, reach_accuracy, train_controller
