@@ -42,3 +42,10 @@ def test_saved_policy_checkpoint_reloads_identically(tmp_path):
     np.testing.assert_allclose(policy(obs), torch_policy.act(obs))
     result = evaluate_policy(policy, env, episodes=2, progress=False)
     assert result.episodes == 2
+
+
+def test_frozen_act_equals_act():
+    env = xmorph.make_maze_env("ant", "umaze")
+    policy = GaussianMLPPolicy(obs_dim=31, act_dim=8, hidden=(32, 32), cell_size=4.0, activation="relu")
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_allclose(policy.frozen_act()(obs), policy.act(obs), atol=1e-5)

@@ -133,10 +133,11 @@ def reach_accuracy(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: i
     """Fraction of subgoals `distance` cells away reached (within `reach_radius`) in `max_steps` steps."""
     env = make_task(dataclasses.replace(cfg, subgoal_min=distance, subgoal_max=distance))
     reached, steps, flips, final = 0, [], 0, []
+    act = policy.frozen_act()
     for k in range(episodes):
         obs, _ = env.reset(seed=seed + k)
         for t in range(max_steps):
-            obs, _, terminated, truncated, info = env.step(policy.act(obs))
+            obs, _, terminated, truncated, info = env.step(act(obs))
             if info["subgoals_reached"] > 0:
                 reached += 1
                 steps.append(t + 1)

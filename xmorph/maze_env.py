@@ -23,6 +23,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium_robotics.envs.maze import maze_v4
 
+from xmorph.errors import SpecError
 from xmorph.goals import GoalProjection
 from xmorph.maze import Maze, get_maze
 from xmorph.morphology import Morphology, get_morphology
@@ -176,8 +177,6 @@ class MazeEnv(maze_v4.MazeEnv):
         if self.morphology.root_joint:
             jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, self.morphology.root_joint)
             if jid < 0:
-                from xmorph.errors import SpecError
-
                 raise SpecError(self.morphology.source, "root_joint",
                                 f"no joint named {self.morphology.root_joint!r} in the body")
             adr = int(model.jnt_qposadr[jid])

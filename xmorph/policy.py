@@ -85,6 +85,11 @@ class GaussianMLPPolicy(nn.Module):
         """A frozen numpy copy of the mean network: one step costs a third of torch's batch-1 overhead."""
         return NumpyMLP(self)
 
+    def frozen_act(self):
+        """`act` on a frozen numpy copy of the current weights, for evaluating many steps quickly."""
+        mean_of, inputs, cell = self.numpy_mean(), self.inputs, self.cell_size
+        return lambda obs: np.clip(mean_of(inputs(obs, cell)), -1.0, 1.0)
+
 
 class NumpyMLP:
     """The mean of a `GaussianMLPPolicy` as numpy matrices, for per-step acting in rollouts."""

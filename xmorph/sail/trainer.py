@@ -336,7 +336,8 @@ class SAILTrainer:
 
     # ---- helpers --------------------------------------------------------------------------------------------
     def evaluate(self, episodes: int | None = None) -> dict[str, Any]:
-        result = evaluate_policy(self.ac.policy.act, self.eval_env, episodes=episodes or self.cfg.eval_episodes,
+        result = evaluate_policy(self.ac.policy.frozen_act(), self.eval_env,
+                                 episodes=episodes or self.cfg.eval_episodes,
                                  progress=False, keep_trajectories=False)
         return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
                 "mean_return": result.mean_return, "flip_rate": result.flip_rate}
