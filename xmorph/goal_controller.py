@@ -27,8 +27,8 @@ from tqdm.auto import tqdm
 from xmorph.policy import GaussianMLPPolicy, load_policy_module, policy_entry, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, ppo_update
-from xmorph.sail.rollout import collect
+from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update
+from xmorph.sail.rollout import collect, ppo_batch
 
 
 class SubgoalTask(gym.Wrapper):
@@ -189,15 +189,7 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
         gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
         r = collect(env, ac.policy, cfg.steps_per_iteration, rng, lambda o: relative_goal_obs(o, cell))
         env_steps += cfg.steps_per_iteration
-        with torch.no_grad():
-            values = ac.v(torch.as_tensor(r.obs)).numpy()
-            next_values = ac.v(torch.as_tensor(r.next_obs)).numpy()
-        adv, ret = gae(r.rewards, values, next_values, r.terminated, r.episode_end, cfg.ppo.gamma,
-                       cfg.ppo.gae_lambda)
-        zeros = torch.zeros(len(r.actions), act_dim)
-        batch = Batch(torch.as_tensor(r.obs), torch.as_tensor(r.actions), torch.as_tensor(r.log_probs),
-                      torch.as_tensor(adv), torch.as_tensor(ret), zeros, torch.ones_like(zeros))
-        stats = ppo_update(ac, optimizer, batch, cfg.ppo, gen)
+        stats = ppo_update(ac, optimizer, ppo_batch(ac, r, r.rewards, cfg.ppo), cfg.ppo, gen)
         episodes = max(int(r.episode_end.sum()), 1)
         metrics = {"env_steps": env_steps, "reward_per_step": float(r.rewards.mean()),
                    "flips_per_episode": float(r.terminated.sum()) / episodes,

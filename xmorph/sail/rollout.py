@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from xmorph.policy import GaussianMLPPolicy
-from xmorph.sail.ppo import gaussian_log_prob
+from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob
 
 
 @dataclass
@@ -71,3 +71,20 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
     f32 = np.float32
     return Rollout(obs_buf.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
                    term, end, successes)
+
+
+def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOConfig,
+              prior_mean: torch.Tensor | None = None, prior_std: torch.Tensor | None = None) -> Batch:
+    """Advantages and returns (GAE) for a rollout under the current value net, as a PPO batch. Without a prior
+    (`prior_mean` None) the KL term must be switched off (``cfg.kl_coef = 0``)."""
+    obs, next_obs = torch.as_tensor(rollout.obs), torch.as_tensor(rollout.next_obs)
+    with torch.no_grad():
+        values, next_values = ac.v(obs).numpy(), ac.v(next_obs).numpy()
+    adv, returns = gae(rewards, values, next_values, rollout.terminated, rollout.episode_end, cfg.gamma,
+                       cfg.gae_lambda)
+    if prior_mean is None:
+        prior_mean = torch.zeros(len(rollout.actions), rollout.actions.shape[1])
+        prior_std = torch.ones_like(prior_mean)
+    return Batch(obs=obs, actions=torch.as_tensor(rollout.actions), log_probs=torch.as_tensor(rollout.log_probs),
+                 advantages=torch.as_tensor(adv), returns=torch.as_tensor(returns), prior_mean=prior_mean,
+                 prior_std=prior_std)

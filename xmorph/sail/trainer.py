@@ -37,8 +37,8 @@ from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, ppo_update
-from xmorph.sail.rollout import Rollout, collect
+from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update
+from xmorph.sail.rollout import Rollout, collect, ppo_batch
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.vae import StatePredictor
@@ -322,15 +322,8 @@ class SAILTrainer:
 
     def update_policy(self, rollout: Rollout, rewards: np.ndarray, gen: torch.Generator) -> dict[str, float]:
         cfg = self.cfg
-        with torch.no_grad():
-            values = self.ac.v(as_tensor(rollout.obs)).numpy()
-            next_values = self.ac.v(as_tensor(rollout.next_obs)).numpy()
-            prior_mean = self.prior.mean(as_tensor(rollout.states))  # once per iteration, after g's update
-        adv, returns = gae(rewards, values, next_values, rollout.terminated, rollout.episode_end,
-                           cfg.ppo.gamma, cfg.ppo.gae_lambda)
-        batch = Batch(obs=as_tensor(rollout.obs), actions=as_tensor(rollout.actions),
-                      log_probs=as_tensor(rollout.log_probs), advantages=as_tensor(adv),
-                      returns=as_tensor(returns), prior_mean=prior_mean, prior_std=self.prior.std(prior_mean))
+        prior_mean = self.prior.mean(as_tensor(rollout.states))  # once per iteration, after g's update
+        batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo, prior_mean, self.prior.std(prior_mean))
         return ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
                           update_policy=self.iteration > cfg.value_warmup)
 
