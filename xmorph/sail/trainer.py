@@ -66,8 +66,9 @@ class SAILConfig:
     lookahead: int = 1
     """Predict k control steps ahead (k=1 is the paper's next state). For one body keep 1: with k > 1 the
     action that leads from s_t to s_t+k is ambiguous and g, refit on the policy's own rollouts, drifts
-    (measured: point -> point, the Wasserstein estimate grew from 0.5 to 1.4 over 30 iterations with k=5 and
-    stayed at 0.07 with k=1). k > 1 is for subgoals handed to another body's goal-conditioned controller."""
+    (benchmarks/results/lookahead_point_umaze.json: point -> point, 30 iterations, the Wasserstein estimate
+    grew from 0.48 to 1.4 with k=5, and stayed between 0.06 and 0.18 with k=1). k > 1 is for subgoals handed
+    to another body's goal-conditioned controller."""
     subgoal_cells: float | None = None
     """If set, the lookahead is chosen so that the expert moves this far (goal-space cells) in k steps on
     average: subgoals defined in distance, for bodies that run at different control rates."""
