@@ -27,7 +27,7 @@ from tqdm.auto import tqdm
 from xmorph.policy import GaussianMLPPolicy, load_policy_module, policy_entry, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update
+from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict, ppo_update
 from xmorph.sail.rollout import collect, ppo_batch
 
 
@@ -110,16 +110,11 @@ class ControllerConfig:
     torch_threads: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["hidden"] = list(self.hidden)
-        return d
+        return config_to_dict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> ControllerConfig:
-        d = dict(d)
-        d["ppo"] = PPOConfig(**d.get("ppo", {}))
-        d["hidden"] = tuple(d.get("hidden", (256, 256)))
-        return cls(**d)
+        return config_from_dict(cls, d)
 
 
 def make_task(cfg: ControllerConfig) -> SubgoalTask:

@@ -99,6 +99,7 @@ class MazeEnv(maze_v4.MazeEnv):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.body_env.dt))}
         self.goal = np.zeros(2)
+        self._goal_cell = self.maze_spec.cell_of(self.to_goal_space(self.goal))
 
     # ---- gymnasium API ------------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -136,7 +137,7 @@ class MazeEnv(maze_v4.MazeEnv):
 
     @property
     def goal_cell(self) -> tuple[int, int]:
-        return self.maze_spec.cell_of(self.to_goal_space(self.goal))
+        return self._goal_cell
 
     @property
     def dt(self) -> float:
@@ -152,6 +153,9 @@ class MazeEnv(maze_v4.MazeEnv):
 
     # ---- internals ----------------------------------------------------------------------------------------
     def update_target_site_pos(self) -> None:
+        # gymnasium-robotics calls this whenever the goal moves (reset, a continuing task's new goal): the
+        # one place to refresh what depends on the goal, instead of recomputing it on every step.
+        self._goal_cell = self.maze_spec.cell_of(self.to_goal_space(self.goal))
         height = self.maze.maze_height / 2 * self.maze.maze_size_scaling
         self.body_env.model.site_pos[self.target_site_id] = np.append(self.goal, height)
 

@@ -8,7 +8,9 @@ the next episode's first state).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -58,6 +60,24 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     kl_coef: float = 1.0
     """lambda in Eq. 7: the weight of KL(pi || prior); 0 switches the prior off."""
+
+
+def config_to_dict(config: Any) -> dict[str, Any]:
+    """A run config dataclass as plain YAML-friendly data (tuples become lists)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(config).items()}
+
+
+def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
+    """The inverse of `config_to_dict` for configs holding a `PPOConfig` and tuple fields; unknown keys
+    (from an older version's run folder) are ignored."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs = {k: v for k, v in data.items() if k in fields}
+    if "ppo" in kwargs:
+        kwargs["ppo"] = PPOConfig(**kwargs["ppo"])
+    for name, value in kwargs.items():
+        if isinstance(value, list) and isinstance(fields[name].default, tuple):
+            kwargs[name] = tuple(value)
+    return cls(**kwargs)
 
 
 class ActorCritic(nn.Module):

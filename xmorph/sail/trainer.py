@@ -37,7 +37,7 @@ from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update
+from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict, ppo_update
 from xmorph.sail.rollout import Rollout, collect, ppo_batch
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
@@ -131,17 +131,11 @@ class SAILConfig:
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden))
 
     def to_dict(self) -> dict[str, Any]:
-        d = dataclasses.asdict(self)
-        d["hidden"] = list(self.hidden)
-        return d
+        return config_to_dict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> SAILConfig:
-        d = dict(d)
-        d["ppo"] = PPOConfig(**d.get("ppo", {}))
-        d["hidden"] = tuple(d.get("hidden", (256, 256, 256)))
-        known = {f.name for f in dataclasses.fields(cls)}
-        return cls(**{k: v for k, v in d.items() if k in known})
+        return config_from_dict(cls, d)
 
 
 class SAILTrainer:
