@@ -79,6 +79,11 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--runs-dir", default=RUNS_DIR)
     t.add_argument("--resume", metavar="RUN", default=None)
     t.add_argument("--threads", type=int, default=None)
+    t.add_argument("--init-from", default=None, metavar="CHECKPOINT",
+                   help="start from an earlier controller (a run checkpoint or controller.pt) instead of scratch")
+    t.add_argument("--subgoal-min", type=float, default=0.25, help="nearest subgoal, cells (default 0.25)")
+    t.add_argument("--subgoal-max", type=float, default=1.0, help="farthest subgoal, cells (default 1)")
+    t.add_argument("--min-log-std", type=float, default=None, help="floor of the policy's log-std")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
     e.add_argument("--episodes", type=int, default=100)
@@ -265,8 +270,12 @@ def cmd_controller(args: argparse.Namespace) -> int:
         import xmorph
 
         xmorph.get_morphology(args.morphology)
+        if args.init_from and not Path(args.init_from).is_file():
+            raise XmorphError(f"--init-from {args.init_from}: no such file")
         cfg = ControllerConfig(morphology=args.morphology, steps=args.steps, seed=args.seed,
-                               torch_threads=args.threads)
+                               torch_threads=args.threads, init_from=args.init_from,
+                               subgoal_min=args.subgoal_min, subgoal_max=args.subgoal_max,
+                               min_log_std=args.min_log_std)
         run_dir = Path(args.runs_dir) / (args.name or default_run_name("controller", args.morphology))
         print(f"training the {args.morphology} controller for {args.steps} steps; run folder {run_dir}")
         train_controller(cfg, run_dir)
@@ -288,13 +297,24 @@ def cmd_controller(args: argparse.Namespace) -> int:
 
         blob = torch.load(path, map_location="cpu", weights_only=False)
         info = {"reach_accuracy": result, "trained_env_steps": blob.get("env_steps"), "source": str(path),
-                "made_by": f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} "
-                           f"--seed {cfg.seed}",
+                "made_by": _controller_command(cfg),
                 "measured_by": f"xmorph controller evaluate {args.path} --episodes {args.episodes} "
                                f"--distance {args.distance}"}
         out = ship(policy, cfg, args.ship, info)
         print(f"wrote {out} and {Path(args.ship) / 'controller.json'}")
     return 0
+
+
+def _controller_command(cfg) -> str:
+    """The `xmorph controller train` command line that reproduces a controller config."""
+    cmd = f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} --seed {cfg.seed}"
+    if cfg.init_from:
+        cmd += f" --init-from {cfg.init_from}"
+    if (cfg.subgoal_min, cfg.subgoal_max) != (0.25, 1.0):
+        cmd += f" --subgoal-min {cfg.subgoal_min} --subgoal-max {cfg.subgoal_max}"
+    if cfg.min_log_std is not None:
+        cmd += f" --min-log-std {cfg.min_log_std}"
+    return cmd
 
 
 def cmd_morphologies(args: argparse.Namespace) -> int:

@@ -103,6 +103,12 @@ class ControllerConfig:
     """Per step upright: without it a body paying control costs would rather flip and end the episode."""
     hidden: tuple[int, ...] = (256, 256)
     init_log_std: float = -0.5
+    min_log_std: float | None = None
+    """Floor of the policy's log-std: without one PPO shrinks the std until exploration stops (the first ant
+    controller's std fell from 0.6 to 0.02 and its reach rate stopped improving after 1.5M steps)."""
+    init_from: str | None = None
+    """A controller run's checkpoint (or a saved controller) to start from: refine a shipped controller on a
+    new task setting instead of learning to walk again. Its steps count towards the controller's total."""
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
     eval_every: int = 20
     eval_episodes: int = 30
@@ -171,6 +177,8 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
         optimizer.load_state_dict(state["optimizer"])
         iteration, env_steps = state["iteration"], state["env_steps"]
         run.truncate_metrics(iteration)
+    elif cfg.init_from:
+        _warm_start(ac, cfg.init_from)
     else:  # inputs are normalised with statistics of a short random-policy run
         probe = collect(env, ac.policy, 2048, np.random.default_rng([cfg.seed, 9]),
                         lambda o: relative_goal_obs(o, cell))
@@ -185,6 +193,9 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
         r = collect(env, ac.policy, cfg.steps_per_iteration, rng, lambda o: relative_goal_obs(o, cell))
         env_steps += cfg.steps_per_iteration
         stats = ppo_update(ac, optimizer, ppo_batch(ac, r, r.rewards, cfg.ppo), cfg.ppo, gen)
+        if cfg.min_log_std is not None:
+            with torch.no_grad():
+                ac.policy.log_std.clamp_(min=cfg.min_log_std)
         episodes = max(int(r.episode_end.sum()), 1)
         metrics = {"env_steps": env_steps, "reward_per_step": float(r.rewards.mean()),
                    "flips_per_episode": float(r.terminated.sum()) / episodes,
@@ -204,6 +215,15 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
     run.close()
     env.close()
     return ac.policy
+
+
+def _warm_start(ac: ActorCritic, path: str | Path) -> None:
+    """Weights of an earlier controller: the whole actor-critic from a run checkpoint, else only the policy."""
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if isinstance(state, dict) and "actor_critic" in state:
+        ac.load_state_dict(state["actor_critic"])
+    else:
+        ac.policy.load_state_dict(load_policy_module(path).state_dict())
 
 
 def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, info: dict[str, Any]) -> Path:

@@ -47,8 +47,10 @@ class MazeEnv(maze_v4.MazeEnv):
         position_noise_range: float = 0.25,
         render_mode: str | None = None,
         cell_size: float | None = None,
+        success_radius: float = SUCCESS_RADIUS,
         **body_kwargs: Any,
     ):
+        self.success_radius = success_radius
         self.morphology = get_morphology(morphology)
         self.maze_spec = get_maze(maze)
         scaling = float(cell_size or self.maze_spec.cell_size.get(self.morphology.name,
@@ -167,7 +169,7 @@ class MazeEnv(maze_v4.MazeEnv):
         }
 
     def _info(self, achieved: np.ndarray) -> dict[str, Any]:
-        success = bool(np.linalg.norm(achieved - self.goal) <= SUCCESS_RADIUS)
+        success = bool(np.linalg.norm(achieved - self.goal) <= self.success_radius)
         cell = self.maze_spec.cell_of(self.to_goal_space(achieved))
         return {"success": success, "goal_cell_reached": cell == self.goal_cell, "flipped": self._flipped()}
 

@@ -17,18 +17,19 @@ class ActionPrior:
         self.sigma, self.low, self.high = sigma, low, high
 
     @torch.no_grad()
-    def target(self, body_states: torch.Tensor) -> torch.Tensor:
-        """f(P(s)): the next state (or subgoal) the imitator should head for."""
-        return self.predictor(self.space(body_states))
+    def target(self, body_states: torch.Tensor, goals: torch.Tensor | None = None) -> torch.Tensor:
+        """f(P(s)): the next state (or subgoal) the imitator should head for; `goals` (cells) for a
+        goal-conditioned predictor."""
+        return self.predictor(self.space(body_states), goals)
 
     @torch.no_grad()
-    def mean(self, body_states: torch.Tensor) -> torch.Tensor:
+    def mean(self, body_states: torch.Tensor, goals: torch.Tensor | None = None) -> torch.Tensor:
         """g(s, f(P(s))), clipped to the action bounds."""
-        return self.inverse(body_states, self.target(body_states)).clamp(self.low, self.high)
+        return self.inverse(body_states, self.target(body_states, goals)).clamp(self.low, self.high)
 
     def std(self, like: torch.Tensor) -> torch.Tensor:
         return torch.full_like(like, self.sigma)
 
-    def distribution(self, body_states: torch.Tensor) -> torch.distributions.Normal:
-        mean = self.mean(body_states)
+    def distribution(self, body_states: torch.Tensor, goals: torch.Tensor | None = None) -> torch.distributions.Normal:
+        mean = self.mean(body_states, goals)
         return torch.distributions.Normal(mean, self.std(mean))

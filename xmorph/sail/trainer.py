@@ -32,6 +32,7 @@ from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy
 from xmorph.experts import make_expert
 from xmorph.policy import flatten_goal_obs, policy_entry, save_policy
+from xmorph.maze_env import SUCCESS_RADIUS
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
@@ -73,12 +74,19 @@ class SAILConfig:
     """If set, the lookahead is chosen so that the expert moves this far (goal-space cells) in k steps on
     average: subgoals defined in distance, for bodies that run at different control rates."""
     residual: bool = True
+    goal_conditioned: bool | None = None
+    """Condition f on the task's goal, f(s, goal). None: yes in the goal space (another body's subgoals must lead
+    to this episode's goal, which moves between episodes), no for one body in its full state space."""
     predictor_epochs: int = 100
 
     # Inverse dynamics g
     controller: str | None = None
     """A goal-conditioned controller checkpoint of the imitator's body (`xmorph controller`): used as g when
     the expert is another body, then fine-tuned online. Without one, g is a fresh `InverseDynamics`."""
+    finetune_controller: bool = False
+    """Also fine-tune the controller by hindsight (the position reached k steps later is the subgoal the action
+    was good for). Off by default: for the ant, regressing onto its own noisy k-step transitions turns a gait
+    learnt by RL into an average of actions."""
     explore_steps: int = 20_000
     """Env steps of an exploratory policy (random actions held for `explore_hold` steps) for pre-training g."""
     explore_hold: int = 5
@@ -128,7 +136,9 @@ class SAILConfig:
             raise XmorphError("state_space 'full' needs the expert and the imitator to have the same body; "
                               "use 'goal'")
         ppo = dataclasses.replace(self.ppo, kl_coef=self.kl_coef if self.use_kl else 0.0)
-        return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden))
+        goal_conditioned = space == "goal" if self.goal_conditioned is None else self.goal_conditioned
+        return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
+                                   goal_conditioned=goal_conditioned)
 
     def to_dict(self) -> dict[str, Any]:
         return config_to_dict(self)
@@ -165,7 +175,8 @@ class SAILTrainer:
             self.cfg = cfg = dataclasses.replace(cfg, lookahead=max(1, int(round(cfg.subgoal_cells / step))))
         self.expert_states = np.concatenate([self._expert_sail_states(d) for d in self.demos])
         self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta,
-                                        lookahead=cfg.lookahead, residual=cfg.residual)
+                                        lookahead=cfg.lookahead, residual=cfg.residual,
+                                        context_dim=2 if cfg.goal_conditioned else 0)
         if cfg.controller:
             from xmorph.goal_controller import load_controller
 
@@ -217,7 +228,8 @@ class SAILTrainer:
             with self._timed("ppo"):
                 stats = self.update_policy(rollout, rewards, gen)
             self.env_steps += len(rollout.actions)
-            metrics = {"env_steps": self.env_steps, "wasserstein": w_estimate, "inverse_loss": inverse_loss,
+            metrics = {"env_steps": self.env_steps, "wasserstein": w_estimate,
+                       **({} if inverse_loss is None else {"inverse_loss": inverse_loss}),
                        "reward_mean": float(rewards.mean()), "train_success_rate": _mean(rollout.successes),
                        "iteration_seconds": time.perf_counter() - it_start, **stats}
             if self.iteration % cfg.eval_every == 0 or self.iteration == cfg.iterations:
@@ -242,8 +254,9 @@ class SAILTrainer:
         behaviour = None
         if cfg.controller:
             def behaviour(obs: dict[str, np.ndarray]) -> np.ndarray:
-                state = torch.as_tensor(self._state(obs), dtype=torch.float32)
-                return self.prior.mean(state).numpy() + cfg.sigma * rng.standard_normal(self.act_dim)
+                x = as_tensor(flatten_goal_obs(obs, self.cell_size)[None])
+                mean = self.prior.mean(as_tensor(self._state(obs)[None]), self._goals(x))[0]
+                return mean.numpy() + cfg.sigma * rng.standard_normal(self.act_dim)
 
         segments = self._explore(cfg.explore_steps, rng, behaviour)
         self.pretrain_env_steps += cfg.explore_steps
@@ -253,14 +266,16 @@ class SAILTrainer:
             states += [d.states for d in self.demos]
             actions += [d.actions for d in self.demos]
         self.inverse.fit_normalizers(np.concatenate(states))
-        self.inverse.add(*transitions(states, actions, self.space, cfg.lookahead))
-        self.inverse.update(cfg.inverse_pretrain_updates, cfg.inverse_batch, rng)
+        if self._learns_inverse:
+            self.inverse.add(*transitions(states, actions, self.space, cfg.lookahead))
+            self.inverse.update(cfg.inverse_pretrain_updates, cfg.inverse_batch, rng)
         self._explored_states = np.concatenate([s[:-1] for s, _ in segments])
 
     def pretrain_state_predictor(self) -> None:
         cfg = self.cfg
         seqs = [self._expert_sail_states(d) for d in self.demos]
-        self.predictor.fit(seqs, epochs=cfg.predictor_epochs, seed=cfg.seed)
+        goals = [d.desired_goals / d.cell_size for d in self.demos]
+        self.predictor.fit(seqs, epochs=cfg.predictor_epochs, seed=cfg.seed, contexts=goals)
         self.critic.normalizer.fit(self.expert_states)
 
     def pretrain_policy(self) -> None:
@@ -272,7 +287,8 @@ class SAILTrainer:
         else:  # another body's demonstrations cannot be observed by this policy: use the imitator's own states
             obs, states = self._explored_obs, self._explored_states
         self.ac.policy.normalizer.fit(obs)
-        obs_t, target = as_tensor(obs), self.prior.mean(as_tensor(states))
+        obs_t = as_tensor(obs)
+        target = self.prior.mean(as_tensor(states), self._goals(obs_t))
         opt = torch.optim.Adam(self.ac.policy.mean.parameters(), lr=1e-3)
         gen = torch.Generator().manual_seed(cfg.seed)
         for _ in range(cfg.pretrain_updates):
@@ -308,7 +324,13 @@ class SAILTrainer:
                             seed=self.cfg.seed * 100_003 + self.iteration)
         return self.critic.reward(imitator).numpy(), w
 
-    def update_inverse_dynamics(self, rollout: Rollout, rng: np.random.Generator) -> float:
+    @property
+    def _learns_inverse(self) -> bool:
+        return not self.cfg.controller or self.cfg.finetune_controller
+
+    def update_inverse_dynamics(self, rollout: Rollout, rng: np.random.Generator) -> float | None:
+        if not self._learns_inverse:
+            return None
         segments = rollout.segments()
         states = [s for s, _ in segments]
         actions = [a for _, a in segments]
@@ -317,7 +339,8 @@ class SAILTrainer:
 
     def update_policy(self, rollout: Rollout, rewards: np.ndarray, gen: torch.Generator) -> dict[str, float]:
         cfg = self.cfg
-        prior_mean = self.prior.mean(as_tensor(rollout.states))  # once per iteration, after g's update
+        # once per iteration, after g's update
+        prior_mean = self.prior.mean(as_tensor(rollout.states), self._goals(as_tensor(rollout.obs)))
         batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo, prior_mean, self.prior.std(prior_mean))
         return ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
                           update_policy=self.iteration > cfg.value_warmup)
@@ -333,6 +356,10 @@ class SAILTrainer:
     def _expert_sail_states(self, demo: Trajectory) -> np.ndarray:
         """The expert's states in the SAIL space: its whole state (same body) or its goal-space positions."""
         return self.space(demo.states) if self.cfg.state_space == "full" else demo.positions
+
+    def _goals(self, inputs: torch.Tensor) -> torch.Tensor | None:
+        """The goal (cells) of policy inputs [observation, position/cell, goal/cell], if f is conditioned on it."""
+        return inputs[:, -2:] if self.cfg.goal_conditioned else None
 
     def _state(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         return body_states(obs["observation"], obs["achieved_goal"], self.goal_in_obs)
@@ -369,11 +396,21 @@ class SAILTrainer:
         cfg = self.cfg
         if cfg.demos:
             return load_demos(cfg.demos, expert=cfg.expert)
-        env = make_maze_env(cfg.expert, cfg.maze)
+        # Another body's demonstrations end where the imitator's task would: within the imitator's success
+        # radius measured in goal-space cells (the point's 0.45 m is 0.45 cells, the ant's 0.45 m 0.11 cells).
+        radius = SUCCESS_RADIUS * self._expert_cell_size() / self.cell_size if cfg.expert != cfg.imitator \
+            else SUCCESS_RADIUS
+        env = make_maze_env(cfg.expert, cfg.maze, success_radius=radius)
         demos = collect_demonstrations(env, make_expert(cfg.expert, env, noise=cfg.demo_noise, seed=cfg.seed),
                                        cfg.num_demos, seed=cfg.seed, progress=False)
         env.close()
         return demos
+
+    def _expert_cell_size(self) -> float:
+        env = make_maze_env(self.cfg.expert, self.cfg.maze)
+        cell = env.unwrapped.cell_size
+        env.close()
+        return cell
 
     @contextlib.contextmanager
     def _timed(self, name: str):

@@ -10,6 +10,9 @@ Two choices beyond the paper, both switchable:
   network to reproduce the state to within one step's change; the residual form removes that burden.
 - ``lookahead=k`` predicts k steps ahead, so subgoals can be set in time rather than raw control steps (bodies
   that run at different control rates need that).
+- ``context_dim > 0`` conditions the prediction on the task's goal, f(s, goal). The maze goal moves from episode
+  to episode (gymnasium-robotics adds up to a quarter cell of noise): an unconditioned predictor can only lead to
+  the average goal, which a body with a 0.11-cell success radius (the ant) then misses.
 """
 
 from __future__ import annotations
@@ -34,23 +37,38 @@ def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndar
     return np.concatenate(xs), np.concatenate(ys)
 
 
+def _contexts(contexts: Sequence[np.ndarray] | None, trajectories: Sequence[np.ndarray]) -> np.ndarray:
+    if contexts is None:
+        return np.zeros((sum(len(s) for s in trajectories), 0))
+    if len(contexts) != len(trajectories) or any(len(c) != len(s) for c, s in zip(contexts, trajectories)):
+        raise ValueError("one context row per state is needed")
+    return np.concatenate(contexts)
+
+
 class StatePredictor(nn.Module):
     def __init__(self, state_dim: int, kind: str = "vae", beta: float = 0.05, hidden: int = 128,
-                 latent_dim: int = 128, lookahead: int = 1, residual: bool = True):
+                 latent_dim: int = 128, lookahead: int = 1, residual: bool = True, context_dim: int = 0):
         super().__init__()
         if kind not in ("vae", "mlp"):
             raise ValueError(f"state predictor kind must be 'vae' or 'mlp', got {kind!r}")
         self.kind, self.beta, self.lookahead, self.residual = kind, beta, lookahead, residual
+        self.context_dim = context_dim
         self.normalizer = Normalizer(state_dim)
         self.delta_norm = Normalizer(state_dim)  # residuals are small: give them unit scale, like the states
+        self.context_norm = Normalizer(context_dim)
+        inputs = state_dim + context_dim
         if kind == "vae":
-            self.encoder = mlp(state_dim, 2 * latent_dim, [hidden] * 3)
+            self.encoder = mlp(inputs, 2 * latent_dim, [hidden] * 3)
             self.decoder = mlp(latent_dim, state_dim, [hidden] * 2)
         else:
-            self.net = mlp(state_dim, state_dim, [hidden] * 3)
+            self.net = mlp(inputs, state_dim, [hidden] * 3)
 
-    def _out(self, x: torch.Tensor, sample: bool) -> tuple[torch.Tensor, torch.Tensor]:
+    def _out(self, x: torch.Tensor, context: torch.Tensor | None, sample: bool) -> tuple[torch.Tensor, torch.Tensor]:
         """Normalised prediction and KL per sample (zero for the MLP)."""
+        if self.context_dim:
+            if context is None:
+                raise ValueError("this state predictor is goal-conditioned: pass the context")
+            x = torch.cat([x, self.context_norm(context)], dim=-1)
         if self.kind == "mlp":
             return self.net(x), torch.zeros(x.shape[0])
         mu, log_var = self.encoder(x).chunk(2, dim=-1)
@@ -64,28 +82,33 @@ class StatePredictor(nn.Module):
     def _target(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         return self.delta_norm(y - x) if self.residual else y
 
-    def loss(self, s: torch.Tensor, s_next: torch.Tensor) -> tuple[torch.Tensor, dict[str, float]]:
+    def loss(self, s: torch.Tensor, s_next: torch.Tensor,
+             context: torch.Tensor | None = None) -> tuple[torch.Tensor, dict[str, float]]:
         x, y = self.normalizer(s), self.normalizer(s_next)
-        pred, kl = self._out(x, sample=True)
+        pred, kl = self._out(x, context, sample=True)
         recon = F.mse_loss(pred, self._target(x, y))
         kl = kl.mean()
         total = recon + self.beta * kl if self.kind == "vae" else recon
         return total, {"recon": float(recon.detach()), "kl": float(kl.detach())}
 
     @torch.no_grad()
-    def forward(self, s: torch.Tensor) -> torch.Tensor:
-        """The predicted state k steps ahead, in the units of `s`."""
+    def forward(self, s: torch.Tensor, context: torch.Tensor | None = None) -> torch.Tensor:
+        """The predicted state k steps ahead, in the units of `s` (given the goal, if goal-conditioned)."""
         x = self.normalizer(s)
-        pred, _ = self._out(x, sample=False)
+        pred, _ = self._out(x, context, sample=False)
         return self.normalizer.inverse(x + self.delta_norm.inverse(pred) if self.residual else pred)
 
     def fit(self, trajectories: Sequence[np.ndarray], epochs: int = 200, batch_size: int = 256, lr: float = 3e-4,
-            seed: int = 0, normalize: bool = True) -> list[float]:
-        """Train on expert state sequences; returns the loss per epoch."""
+            seed: int = 0, normalize: bool = True, contexts: Sequence[np.ndarray] | None = None) -> list[float]:
+        """Train on expert state sequences (with the goal of each state, if goal-conditioned); returns the loss
+        per epoch."""
         s, s_next = lookahead_pairs(trajectories, self.lookahead)
         s, s_next = as_tensor(s), as_tensor(s_next)
+        c = as_tensor(_contexts(contexts if self.context_dim else None, trajectories))
         if normalize:
             self.normalizer.fit(np.concatenate(list(trajectories)))
+            if self.context_dim:
+                self.context_norm.fit(c.numpy())
             with torch.no_grad():
                 self.delta_norm.fit(self.normalizer(s_next) - self.normalizer(s), min_std=1e-4)
         gen = torch.Generator().manual_seed(seed)
@@ -95,7 +118,7 @@ class StatePredictor(nn.Module):
         for _ in range(epochs):
             total = 0.0
             for idx in minibatches(len(s), batch_size, gen):
-                loss, _ = self.loss(s[idx], s_next[idx])
+                loss, _ = self.loss(s[idx], s_next[idx], c[idx] if self.context_dim else None)
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
