@@ -27,8 +27,8 @@ from tqdm.auto import tqdm
 from xmorph.policy import GaussianMLPPolicy, load_policy_module, policy_entry, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict, ppo_update
-from xmorph.sail.rollout import collect, ppo_batch
+from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict
+from xmorph.sail.rollout import collect, reinforce_on_env_reward
 
 
 class SubgoalTask(gym.Wrapper):
@@ -190,12 +190,9 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
         start = time.perf_counter()
         rng = np.random.default_rng([cfg.seed, 2, iteration])
         gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
-        r = collect(env, ac.policy, cfg.steps_per_iteration, rng, lambda o: relative_goal_obs(o, cell))
+        r, stats = reinforce_on_env_reward(env, ac, optimizer, cfg.ppo, cfg.steps_per_iteration, rng, gen,
+                                           lambda o: relative_goal_obs(o, cell), cfg.min_log_std)
         env_steps += cfg.steps_per_iteration
-        stats = ppo_update(ac, optimizer, ppo_batch(ac, r, r.rewards, cfg.ppo), cfg.ppo, gen)
-        if cfg.min_log_std is not None:
-            with torch.no_grad():
-                ac.policy.log_std.clamp_(min=cfg.min_log_std)
         episodes = max(int(r.episode_end.sum()), 1)
         metrics = {"env_steps": env_steps, "reward_per_step": float(r.rewards.mean()),
                    "flips_per_episode": float(r.terminated.sum()) / episodes,

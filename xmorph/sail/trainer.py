@@ -253,10 +253,10 @@ class SAILTrainer:
         rng = np.random.default_rng([cfg.seed, 1])
         behaviour = None
         if cfg.controller:
+            prior = self.prior_policy()
+
             def behaviour(obs: dict[str, np.ndarray]) -> np.ndarray:
-                x = as_tensor(flatten_goal_obs(obs, self.cell_size)[None])
-                mean = self.prior.mean(as_tensor(self._state(obs)[None]), self._goals(x))[0]
-                return mean.numpy() + cfg.sigma * rng.standard_normal(self.act_dim)
+                return prior(obs) + cfg.sigma * rng.standard_normal(self.act_dim)
 
         segments = self._explore(cfg.explore_steps, rng, behaviour)
         self.pretrain_env_steps += cfg.explore_steps
@@ -344,6 +344,15 @@ class SAILTrainer:
         batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo, prior_mean, self.prior.std(prior_mean))
         return ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
                           update_policy=self.iteration > cfg.value_warmup)
+
+    def prior_policy(self):
+        """``policy(obs) -> action``: the mean of the action prior, g(s, f(s)), with no policy network; for the
+        cross-morphology task, the controller following the state predictor's subgoals."""
+        def act(obs: dict[str, np.ndarray]) -> np.ndarray:
+            x = as_tensor(flatten_goal_obs(obs, self.cell_size)[None])
+            return self.prior.mean(as_tensor(self._state(obs)[None]), self._goals(x))[0].numpy().astype(np.float64)
+
+        return act
 
     # ---- helpers --------------------------------------------------------------------------------------------
     def evaluate(self, episodes: int | None = None) -> dict[str, Any]:
