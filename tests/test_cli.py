@@ -54,14 +54,18 @@ def test_broken_mjcf_via_cli_says_it_does_not_compile(cli, tmp_path):
     assert code == 2 and "does not compile" in err and "Traceback" not in err
 
 
-def test_cross_morphology_train_without_a_controller_says_how_to_get_one(cli):
-    """A body with no shipped goal-conditioned controller: one clear line and exit code 2, no traceback."""
+def test_cross_morphology_train_without_a_controller_trains_one_first(cli, tmp_path):
+    """A body with no shipped goal-conditioned controller: `xmorph train` says so, trains one, then uses it."""
     import xmorph
 
     xmorph.register_morphology(name="t_bare_ant", base="ant")  # registered in Python: nothing shipped beside it
-    code, _, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant")
-    assert code == 2 and "xmorph controller train --morphology t_bare_ant" in err
-    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    code, out, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
+                         "--iterations", "0", "--num-demos", "2", "--runs-dir", str(tmp_path), "--name", "r")
+    assert code == 0, err
+    assert "no controller is shipped with 't_bare_ant'" in out
+    ctl = tmp_path / "controller-t_bare_ant-s0" / "checkpoints" / "latest.pt"
+    assert ctl.is_file() and f"using the t_bare_ant controller {ctl}" in out
+    assert (tmp_path / "r" / "checkpoints" / "pretrained.pt").is_file()
 
 
 def test_train_with_a_missing_controller_file_is_a_clear_error(cli, tmp_path):

@@ -38,7 +38,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=None,
                    help="torch CPU threads (default: torch's; use 1 when runs share a machine)")
     p.add_argument("--controller", default=None,
-                   help="the imitator's goal-conditioned controller (default: the one shipped with it)")
+                   help="the imitator's goal-conditioned controller (default: the one shipped with it; if none "
+                        "is, one is trained first)")
+    p.add_argument("--controller-steps", type=int, default=2_000_000,
+                   help="env steps for training a controller when none is shipped (default: 2M)")
     g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
     g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae)")
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
@@ -149,12 +152,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise XmorphError(f"--controller {args.controller}: no such file")
         controller = args.controller or _shipped_controller(args.imitator)
         if controller is None:
-            raise XmorphError(
-                f"cross-morphology training ({args.expert} -> {args.imitator}) needs a goal-conditioned controller "
-                f"of the {args.imitator}, and none is shipped yet: train one with `xmorph controller train "
-                f"--morphology {args.imitator}`, ship it with `xmorph controller evaluate RUN --ship "
-                f"morphologies/{args.imitator}`, or pass --controller PATH; same-body training works as it is, "
-                f"e.g. --expert {args.expert} --imitator {args.expert}")
+            controller = _train_missing_controller(args)
         print(f"using the {args.imitator} controller {controller}")
     overrides = {"predictor": args.predictor, "beta": args.beta, "sigma": args.sigma, "kl_coef": args.kl_coef,
                  "lookahead": args.lookahead, "iterations": args.iterations}
@@ -170,6 +168,23 @@ def cmd_train(args: argparse.Namespace) -> int:
     print(f"run {run_dir}: {_final_line(metrics)}")
     print(f"evaluate it with: xmorph evaluate {run_dir} --episodes 100")
     return 0
+
+
+def _train_missing_controller(args: argparse.Namespace) -> str:
+    """Cross-morphology SAIL needs the imitator's goal-conditioned controller: train one when none is shipped
+    (or resume the one a killed `xmorph train` left behind), and say so."""
+    from xmorph.goal_controller import ControllerConfig, train_controller
+    from xmorph.runs import latest_checkpoint
+
+    run_dir = Path(args.runs_dir) / f"controller-{args.imitator}-s{args.seed}"
+    resume = (run_dir / "config.yaml").is_file()
+    print(f"no controller is shipped with {args.imitator!r}: {'resuming' if resume else 'training'} one "
+          f"({args.controller_steps} env steps) in {run_dir}; ship it for next time with `xmorph controller "
+          f"evaluate {run_dir} --ship <morphology folder>/{args.imitator}`")
+    cfg = ControllerConfig(morphology=args.imitator, steps=args.controller_steps, seed=args.seed,
+                           torch_threads=args.threads)
+    train_controller(cfg, run_dir, resume=resume)
+    return str(latest_checkpoint(run_dir))
 
 
 def _shipped_controller(morphology: str) -> str | None:

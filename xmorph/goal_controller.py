@@ -183,7 +183,7 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
         probe = collect(env, ac.policy, 2048, np.random.default_rng([cfg.seed, 9]),
                         lambda o: relative_goal_obs(o, cell))
         ac.policy.normalizer.fit(probe.obs)
-    total = cfg.steps // cfg.steps_per_iteration
+    total = max(1, cfg.steps // cfg.steps_per_iteration)
     bar = tqdm(total=total, initial=iteration, desc=f"{cfg.morphology} controller", unit="it", disable=not progress)
     while iteration < total:
         iteration += 1
