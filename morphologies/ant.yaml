@@ -8,6 +8,7 @@ env_kwargs:
   include_cfrc_ext_in_observation: false              # 27-d observation instead of AntMaze's 105-d
   reset_noise_scale: 0.0                              # as AntMaze_*-v5
 frame_skip: 5
+task: Ant-v5           # the standard Gymnasium task of this body (dynamics-mismatch suite)
 root_joint: root
 goal:
   index: [0, 1]

@@ -140,3 +140,44 @@ def test_action_prior_is_inverse_of_prediction():
     torch.testing.assert_close(prior.mean(s), g(s, f(s)).clamp(-1, 1))
     dist = prior.distribution(s)
     assert torch.allclose(dist.stddev, torch.full((5, 2), 0.3))
+
+
+def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_path):
+    """SubgoalPolicy = controller copy steered at f(p, goal): its mean equals g(s, f(s, goal)) of the prior, its
+    numpy copy equals its torch forward, and policy_entry/policy_from_entry rebuild it exactly."""
+    from xmorph.policy import GaussianMLPPolicy, policy_entry, policy_from_entry
+    from xmorph.sail.inverse import GoalControllerInverse
+    from xmorph.sail.prior import ActionPrior
+    from xmorph.sail.spaces import StateSpace
+    from xmorph.sail.subgoal_policy import SubgoalPolicy
+
+    torch.manual_seed(0)
+    body, cell = 5, 4.0
+    controller = GaussianMLPPolicy(body + 2, 3, hidden=(16, 16), cell_size=cell, activation="relu",
+                                   goal_input="relative")
+    controller.normalizer.fit(np.random.default_rng(0).normal(size=(100, body + 2)))
+    f = StatePredictor(2, lookahead=3, context_dim=2, hidden=16, latent_dim=8)
+    rng = np.random.default_rng(1)
+    paths = [np.cumsum(rng.normal(0, 0.05, (40, 2)), axis=0) for _ in range(4)]
+    f.fit(paths, epochs=3, contexts=[np.repeat(p[-1:], len(p), 0) for p in paths])
+    g = GoalControllerInverse(controller, body + 2, 3, cell, goal_in_observation=False)
+    prior = ActionPrior(f, g, StateSpace.goal(cell), sigma=0.2, low=None, high=None)
+    policy = SubgoalPolicy.from_parts(controller, f, obs_dim=body + 4, sigma=0.2)
+
+    obs, pos, goal = rng.normal(size=(64, body)), rng.normal(size=(64, 2)), rng.normal(size=(64, 2))
+    inputs = torch.as_tensor(np.concatenate([obs, pos, goal], axis=1), dtype=torch.float32)
+    states = torch.as_tensor(np.concatenate([pos * cell, obs], axis=1), dtype=torch.float32)
+    with torch.no_grad():
+        mean, log_std = policy(inputs)
+    torch.testing.assert_close(mean, prior.mean(states, inputs[:, -2:]), atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(log_std.exp(), torch.full_like(mean, 0.2))
+    np.testing.assert_allclose(policy.numpy_mean()(inputs.numpy().astype(np.float64)), mean.numpy(), atol=1e-5)
+    rebuilt = policy_from_entry(policy_entry(policy))
+    with torch.no_grad():
+        torch.testing.assert_close(rebuilt(inputs)[0], mean)
+    # the copy trains, the shipped controller (the prior) does not move
+    before = [p.clone() for p in controller.parameters()]
+    policy(inputs)[0].pow(2).sum().backward()
+    torch.optim.SGD(policy.parameters(), lr=0.1).step()
+    assert all(torch.equal(a, b) for a, b in zip(before, controller.parameters()))
+    assert all(p.grad is None for p in policy.predictor.parameters())

@@ -17,7 +17,7 @@ except ImportError:  # pragma: no cover
 from xmorph.errors import XmorphError  # noqa: E402
 from xmorph.maze import Maze, get_maze, list_mazes, register_maze  # noqa: E402
 from xmorph.morphology import Morphology, get_morphology, list_morphologies, register_morphology  # noqa: E402
-from xmorph.registration import env_id, make_maze_env, register_maze_envs  # noqa: E402
+from xmorph.registration import env_id, make_maze_env, make_task_env, register_maze_envs  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -25,5 +25,5 @@ register_maze_envs()
 
 __all__ = [
     "Maze", "Morphology", "XmorphError", "env_id", "get_maze", "get_morphology", "list_mazes",
-    "list_morphologies", "make_maze_env", "register_maze", "register_morphology",
+    "list_morphologies", "make_maze_env", "make_task_env", "register_maze", "register_morphology",
 ]

@@ -86,6 +86,9 @@ class Morphology:
     upright_body: str | None = None
     """If set, the episode ends as a failure when this body's z axis points below `min_upright` (a flip)."""
     min_upright: float = 0.0
+    task: str | None = None
+    """The body's standard Gymnasium task (e.g. ``Ant-v5``): `xmorph.make_task_env` runs it on this body's
+    compiled XML, ``gym.make(task, xml_file=...)``; the dynamics-mismatch suite uses it."""
     modify: Mapping[str, Any] = field(default_factory=dict)
     base: str | None = None
     description: str = ""
@@ -159,6 +162,7 @@ class Morphology:
             "total_mass": float(model.body_mass.sum()),
             "goal_index": list(self.goal_index),
             "maze_cell_size": self.maze_cell_size,
+            "task": self.task,
             "modify": dict(self.modify),
         }
 

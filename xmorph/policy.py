@@ -95,21 +95,13 @@ class NumpyMLP:
     """The mean of a `GaussianMLPPolicy` as numpy matrices, for per-step acting in rollouts."""
 
     def __init__(self, policy: GaussianMLPPolicy):
-        linears = [m for m in policy.mean if isinstance(m, nn.Linear)]
-        self.weights = [m.weight.detach().numpy().T.astype(np.float64) for m in linears]
-        self.biases = [m.bias.detach().numpy().astype(np.float64) for m in linears]
-        self.mean = policy.normalizer.mean.numpy().astype(np.float64)
-        self.std = policy.normalizer.std.numpy().astype(np.float64)
-        self.tanh = policy.kwargs["activation"] == "tanh"
+        from xmorph.sail.nets import numpy_mlp, numpy_normalizer
+
+        self.normalize, _ = numpy_normalizer(policy.normalizer)
+        self.net = numpy_mlp(policy.mean)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        h = (x - self.mean) / self.std
-        last = len(self.weights) - 1
-        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            h = h @ w + b
-            if i < last:
-                h = np.tanh(h) if self.tanh else np.maximum(h, 0.0)
-        return h
+        return self.net(self.normalize(x))
 
 
 # --------------------------------------------------------------------------------------------------------------

@@ -40,3 +40,20 @@ def register_maze_envs(morphologies: Iterable[str] | None = None, mazes: Iterabl
 def make_maze_env(morphology: str, maze: str, **kwargs) -> gym.Env:
     """`gym.make` of the pair's registered id (time limit included)."""
     return gym.make(env_id(morphology, maze), **kwargs)
+
+
+def make_task_env(morphology: str, task: str | None = None, **kwargs) -> gym.Env:
+    """The body's standard Gymnasium task on its own (modified) body: ``gym.make("Ant-v5", xml_file=...)`` for
+    `heavy_ant`, for example. `task` overrides the morphology's `task` field."""
+    import tempfile
+
+    from xmorph.errors import XmorphError
+    from xmorph.morphology import get_morphology
+
+    morph = get_morphology(morphology)
+    task = task or morph.task
+    if task is None:
+        raise XmorphError(f"morphology {morph.name!r} names no standard task (field 'task', e.g. Ant-v5)")
+    with tempfile.TemporaryDirectory(prefix=f"xmorph-{morph.name}-") as tmp:
+        xml = morph.write_xml(tmp)
+        return gym.make(task, xml_file=str(xml), **kwargs)  # the model is compiled here; the file may go

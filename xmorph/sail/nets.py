@@ -44,6 +44,33 @@ def as_tensor(x: np.ndarray | torch.Tensor) -> torch.Tensor:
     return x if isinstance(x, torch.Tensor) else torch.as_tensor(np.asarray(x), dtype=torch.float32)
 
 
+def numpy_mlp(seq: nn.Sequential):
+    """A frozen float64 numpy copy of an `mlp` (Linear layers with ReLU or Tanh between them): ``f(x) -> y``.
+    Per-step acting through numpy costs a third of torch's batch-1 overhead."""
+    layers = []
+    for m in seq:
+        if isinstance(m, nn.Linear):
+            layers.append((m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64)))
+        elif isinstance(m, nn.Tanh):
+            layers.append(np.tanh)
+        elif isinstance(m, nn.ReLU):
+            layers.append(lambda h: np.maximum(h, 0.0))
+        else:
+            raise TypeError(f"numpy_mlp cannot copy a {type(m).__name__} layer")
+
+    def forward(x: np.ndarray) -> np.ndarray:
+        for layer in layers:
+            x = x @ layer[0] + layer[1] if isinstance(layer, tuple) else layer(x)
+        return x
+
+    return forward
+
+
+def numpy_normalizer(norm: Normalizer):
+    mean, std = norm.mean.numpy().astype(np.float64), norm.std.numpy().astype(np.float64)
+    return (lambda x: (x - mean) / std), (lambda x: x * std + mean)
+
+
 def minibatches(n: int, batch_size: int, generator: torch.Generator) -> list[torch.Tensor]:
     perm = torch.randperm(n, generator=generator)
     return [perm[i:i + batch_size] for i in range(0, n, batch_size)]

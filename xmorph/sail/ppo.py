@@ -81,13 +81,16 @@ def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
 
 
 class ActorCritic(nn.Module):
-    """The policy (a `GaussianMLPPolicy`, saved and evaluated on its own) and a value network."""
+    """The policy (a `GaussianMLPPolicy`, or any policy module with the same interface such as
+    `SubgoalPolicy`; saved and evaluated on its own) and a value network on the policy's normalised inputs."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256, 256), cell_size: float = 1.0,
-                 init_log_std: float = float(np.log(0.1)), goal_input: str = "absolute"):
+                 init_log_std: float = float(np.log(0.1)), goal_input: str = "absolute",
+                 policy: nn.Module | None = None):
         super().__init__()
-        self.policy = GaussianMLPPolicy(obs_dim, act_dim, hidden=hidden, cell_size=cell_size,
-                                        init_log_std=init_log_std, activation="relu", goal_input=goal_input)
+        self.policy = policy if policy is not None else GaussianMLPPolicy(
+            obs_dim, act_dim, hidden=hidden, cell_size=cell_size, init_log_std=init_log_std, activation="relu",
+            goal_input=goal_input)
         self.value = mlp(obs_dim, 1, hidden)
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:

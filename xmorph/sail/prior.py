@@ -12,7 +12,7 @@ from xmorph.sail.vae import StatePredictor
 
 class ActionPrior:
     def __init__(self, predictor: StatePredictor, inverse: InverseDynamics, space: StateSpace, sigma: float = 0.1,
-                 low: float = -1.0, high: float = 1.0):
+                 low: float | None = -1.0, high: float | None = 1.0):
         self.predictor, self.inverse, self.space = predictor, inverse, space
         self.sigma, self.low, self.high = sigma, low, high
 
@@ -24,8 +24,9 @@ class ActionPrior:
 
     @torch.no_grad()
     def mean(self, body_states: torch.Tensor, goals: torch.Tensor | None = None) -> torch.Tensor:
-        """g(s, f(P(s))), clipped to the action bounds."""
-        return self.inverse(body_states, self.target(body_states, goals)).clamp(self.low, self.high)
+        """g(s, f(P(s))), clipped to the action bounds (unless they are None)."""
+        mean = self.inverse(body_states, self.target(body_states, goals))
+        return mean if self.low is None else mean.clamp(self.low, self.high)
 
     def std(self, like: torch.Tensor) -> torch.Tensor:
         return torch.full_like(like, self.sigma)

@@ -42,6 +42,7 @@ from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_
 from xmorph.sail.rollout import Rollout, collect, ppo_batch
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
+from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
 
 
@@ -100,6 +101,10 @@ class SAILConfig:
     inverse_capacity: int = 200_000
 
     # Action prior and policy pre-training
+    policy: str = "auto"
+    """'mlp' (the paper: a fresh MLP pre-trained onto the prior), 'subgoal' (a trainable copy of the controller
+    steered at f's subgoals, equal to the prior from the start; needs `controller`), or 'auto' (subgoal when a
+    controller is given)."""
     sigma: float = 0.1
     pretrain_updates: int = 2000
 
@@ -137,8 +142,13 @@ class SAILConfig:
                               "use 'goal'")
         ppo = dataclasses.replace(self.ppo, kl_coef=self.kl_coef if self.use_kl else 0.0)
         goal_conditioned = space == "goal" if self.goal_conditioned is None else self.goal_conditioned
+        policy = ("subgoal" if self.controller else "mlp") if self.policy == "auto" else self.policy
+        if policy not in ("mlp", "subgoal"):
+            raise XmorphError(f"policy must be 'mlp', 'subgoal' or 'auto', got {policy!r}")
+        if policy == "subgoal" and not self.controller:
+            raise XmorphError("policy 'subgoal' steers the imitator's controller: give a controller")
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
-                                   goal_conditioned=goal_conditioned)
+                                   goal_conditioned=goal_conditioned, policy=policy)
 
     def to_dict(self) -> dict[str, Any]:
         return config_to_dict(self)
@@ -185,11 +195,17 @@ class SAILTrainer:
         else:
             self.inverse = InverseDynamics(self.state_dim, self.act_dim, self.space, hidden=cfg.inverse_hidden,
                                            capacity=cfg.inverse_capacity)
-        self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma)
+        # A controller's output is the mean of a Gaussian before the env clips it, like the policy's own mean:
+        # clamping it would make the KL term punish differences that the env's clipping erases.
+        bounds = (None, None) if cfg.controller else (-1.0, 1.0)
+        self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma, low=bounds[0],
+                                 high=bounds[1])
         self.critic = WassersteinCritic(self.space.dim, gp_weight=cfg.gp_weight,
                                         reward_scale=cfg.reward_scale or 1.0 / self.time_limit)
+        policy = (SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.obs_dim, cfg.sigma)
+                  if cfg.policy == "subgoal" else None)
         self.ac = ActorCritic(self.obs_dim, self.act_dim, hidden=cfg.hidden, cell_size=self.cell_size,
-                              init_log_std=float(np.log(cfg.sigma)))
+                              init_log_std=float(np.log(cfg.sigma)), policy=policy)
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.iteration = 0
         self.env_steps = 0
@@ -279,8 +295,13 @@ class SAILTrainer:
         self.critic.normalizer.fit(self.expert_states)
 
     def pretrain_policy(self) -> None:
-        """Fit the policy mean to the prior mean g(s, f(s)) and its std to sigma (Section 4.5)."""
+        """Fit the policy mean to the prior mean g(s, f(s)) and its std to sigma (Section 4.5). A `SubgoalPolicy`
+        is the prior already once it holds the trained f; only the value network's input statistics are fit."""
         cfg = self.cfg
+        if cfg.policy == "subgoal":
+            self.ac.policy.predictor.load_state_dict(self.predictor.state_dict())
+            self.ac.policy.normalizer.fit(self._explored_obs)
+            return
         if cfg.expert == cfg.imitator:
             obs = np.concatenate([d.policy_inputs() for d in self.demos])
             states = np.concatenate([d.states for d in self.demos])
@@ -350,7 +371,8 @@ class SAILTrainer:
         cross-morphology task, the controller following the state predictor's subgoals."""
         def act(obs: dict[str, np.ndarray]) -> np.ndarray:
             x = as_tensor(flatten_goal_obs(obs, self.cell_size)[None])
-            return self.prior.mean(as_tensor(self._state(obs)[None]), self._goals(x))[0].numpy().astype(np.float64)
+            mean = self.prior.mean(as_tensor(self._state(obs)[None]), self._goals(x))[0].numpy()
+            return np.clip(mean.astype(np.float64), -1.0, 1.0)
 
         return act
 

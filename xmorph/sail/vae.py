@@ -24,7 +24,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from xmorph.sail.nets import Normalizer, as_tensor, minibatches, mlp
+from xmorph.sail.nets import Normalizer, as_tensor, minibatches, mlp, numpy_mlp, numpy_normalizer
 
 
 def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -51,8 +51,10 @@ class StatePredictor(nn.Module):
         super().__init__()
         if kind not in ("vae", "mlp"):
             raise ValueError(f"state predictor kind must be 'vae' or 'mlp', got {kind!r}")
+        self.kwargs = {"state_dim": state_dim, "kind": kind, "beta": beta, "hidden": hidden, "latent_dim": latent_dim,
+                       "lookahead": lookahead, "residual": residual, "context_dim": context_dim}
         self.kind, self.beta, self.lookahead, self.residual = kind, beta, lookahead, residual
-        self.context_dim = context_dim
+        self.context_dim, self.latent_dim = context_dim, latent_dim
         self.normalizer = Normalizer(state_dim)
         self.delta_norm = Normalizer(state_dim)  # residuals are small: give them unit scale, like the states
         self.context_norm = Normalizer(context_dim)
@@ -97,6 +99,25 @@ class StatePredictor(nn.Module):
         x = self.normalizer(s)
         pred, _ = self._out(x, context, sample=False)
         return self.normalizer.inverse(x + self.delta_norm.inverse(pred) if self.residual else pred)
+
+    def numpy_forward(self):
+        """A frozen numpy copy of `forward` for one state at a time: ``f(s, context) -> prediction``."""
+        normalize, denormalize = numpy_normalizer(self.normalizer)
+        _, delta = numpy_normalizer(self.delta_norm)
+        context_of, _ = numpy_normalizer(self.context_norm)
+        if self.kind == "mlp":
+            net = numpy_mlp(self.net)
+        else:  # the latent mean only: the encoder's log-variance half is not needed at inference
+            encoder, decoder, latent = numpy_mlp(self.encoder), numpy_mlp(self.decoder), self.latent_dim
+            net = lambda x: decoder(encoder(x)[..., :latent])  # noqa: E731
+        residual, conditioned = self.residual, self.context_dim > 0
+
+        def forward(s: np.ndarray, context: np.ndarray | None = None) -> np.ndarray:
+            x = normalize(s)
+            pred = net(np.concatenate([x, context_of(context)], axis=-1) if conditioned else x)
+            return denormalize(x + delta(pred) if residual else pred)
+
+        return forward
 
     def fit(self, trajectories: Sequence[np.ndarray], epochs: int = 200, batch_size: int = 256, lr: float = 3e-4,
             seed: int = 0, normalize: bool = True, contexts: Sequence[np.ndarray] | None = None) -> list[float]:

@@ -1,0 +1,83 @@
+"""The dynamics-mismatch bodies of the paper's appendix, as modifier YAMLs: compiled models against the base."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+import xmorph
+
+
+def _compiled(name: str) -> mujoco.MjModel:
+    return xmorph.get_morphology(name).compile()
+
+
+def _body(model: mujoco.MjModel, name: str) -> int:
+    return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
+
+
+def _subtree_geoms(model: mujoco.MjModel, root: str) -> list[int]:
+    root_id, bodies = _body(model, root), set()
+    for b in range(model.nbody):
+        a = b
+        while a > 0 and a != root_id:
+            a = model.body_parentid[a]
+        if a == root_id:
+            bodies.add(b)
+    return [g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies]
+
+
+def _capsule_lengths(model: mujoco.MjModel, geoms: list[int]) -> np.ndarray:
+    return np.array([2 * model.geom_size[g, 1] for g in geoms])
+
+
+@pytest.mark.parametrize("name, base, mass, gear", [
+    ("heavy_ant", "ant", 2.0, 2.0), ("light_ant", "ant", 0.1, 1.0),
+    ("heavy_swimmer", "swimmer", 2.5, 1.0), ("light_swimmer", "swimmer", 0.05, 1.0)])
+def test_density_and_gear_bodies(name, base, mass, gear):
+    m, b = _compiled(name), _compiled(base)
+    np.testing.assert_allclose(m.body_mass, mass * b.body_mass, rtol=1e-6)
+    np.testing.assert_allclose(m.actuator_gear[:, 0], gear * b.actuator_gear[:, 0])
+    np.testing.assert_allclose(m.geom_size, b.geom_size)  # the shape is the base's
+
+
+def test_disabled_ant_front_legs_are_three_quarters():
+    m, b = _compiled("disabled_ant"), _compiled("ant")
+    for leg in ("front_left_leg", "front_right_leg"):
+        geoms = _subtree_geoms(b, leg)
+        np.testing.assert_allclose(_capsule_lengths(m, geoms), 0.75 * _capsule_lengths(b, geoms), rtol=1e-6)
+        np.testing.assert_allclose(m.geom_size[geoms, 0], b.geom_size[geoms, 0])  # radii kept
+    for leg in ("back_leg", "right_back_leg"):
+        geoms = _subtree_geoms(b, leg)
+        np.testing.assert_allclose(_capsule_lengths(m, geoms), _capsule_lengths(b, geoms))
+    np.testing.assert_allclose(m.actuator_gear, b.actuator_gear)
+
+
+def test_disabled_swimmer_first_segment_short_last_long():
+    m, b = _compiled("disabled_swimmer"), _compiled("swimmer")
+    scale = {"torso": 0.7, "mid": 1.0, "back": 1.2}
+    for body, factor in scale.items():
+        geoms = [g for g in range(b.ngeom) if b.geom_bodyid[g] == _body(b, body)]
+        np.testing.assert_allclose(_capsule_lengths(m, geoms), factor * _capsule_lengths(b, geoms), rtol=1e-6)
+    # the middle segment hangs where the shortened first one now ends
+    np.testing.assert_allclose(m.body_pos[_body(m, "mid")], 0.7 * b.body_pos[_body(b, "mid")], atol=1e-9)
+
+
+@pytest.mark.parametrize("name, task, obs_dim", [
+    ("heavy_ant", "Ant-v5", 105), ("light_ant", "Ant-v5", 105), ("disabled_ant", "Ant-v5", 105),
+    ("heavy_swimmer", "Swimmer-v5", 8), ("light_swimmer", "Swimmer-v5", 8), ("disabled_swimmer", "Swimmer-v5", 8)])
+def test_mismatch_bodies_run_the_standard_gymnasium_task(name, task, obs_dim):
+    env = xmorph.make_task_env(name)
+    assert env.spec.id == task and env.observation_space.shape == (obs_dim,)
+    np.testing.assert_allclose(env.unwrapped.model.body_mass, _compiled(name).body_mass, rtol=1e-6)
+    env.reset(seed=0)
+    for _ in range(10):
+        obs, reward, *_ = env.step(env.action_space.sample())
+    assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+    env.close()
+
+
+def test_a_body_without_a_task_says_so():
+    with pytest.raises(xmorph.XmorphError, match="names no standard task"):
+        xmorph.make_task_env("point")
