@@ -5,7 +5,8 @@
 Trains `xmorph train --expert point --imitator ant` with the shipped ant controller into
 runs/sail-point-ant-s<seed>/ (resuming it if it exists), evaluates the pre-trained policy (the paper's "init")
 and the final one over 100 episodes each, and writes benchmarks/results/antmaze_sail_s<seed>.json and a PNG of the
-learning curve.
+learning curve, and the final policy alone (small) as antmaze_sail_s<seed>_policy.pt, so that
+`xmorph evaluate benchmarks/results/antmaze_sail_s<seed>_policy.pt --morphology ant --maze umaze` re-checks it.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import xmorph
 from benchmarks.common import RESULTS, record_start, write_result
 from xmorph.cli import _shipped_controller
 from xmorph.evaluate import evaluate_policy
-from xmorph.policy import load_policy, policy_from_entry
+from xmorph.policy import load_policy, policy_from_entry, save_policy
 from xmorph.sail.trainer import SAILConfig, train
 
 
@@ -32,6 +33,8 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--threads", type=int, default=None)
     args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
     record_start()
     run_dir = Path("runs") / f"sail-point-ant-s{args.seed}"
     config = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, seed=args.seed,
@@ -43,7 +46,8 @@ def main() -> None:
     last = torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
     init = evaluate_policy(load_policy(run_dir / "checkpoints" / "pretrained.pt"), env, episodes=args.episodes,
                            progress=False)
-    final = evaluate_policy(policy_from_entry(last["policy"]).act, env, episodes=args.episodes, progress=False)
+    final_policy = policy_from_entry(last["policy"])
+    final = evaluate_policy(final_policy.frozen_act(), env, episodes=args.episodes, progress=False)
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
               "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
@@ -56,6 +60,7 @@ def main() -> None:
                                                  .read_text()).get("trained_env_steps"),
               "seconds_per_phase": last["timings"], "wall_seconds_this_invocation": wall, "learning_curve": curve}
     path = write_result(name, result)
+    save_policy(final_policy, RESULTS / f"{name}_policy.pt")
     _plot(curve, RESULTS / f"{name}.png")
     print(f"init: {init.summary()}\nfinal: {final.summary()}\nwrote {path}")
 

@@ -1,9 +1,11 @@
 """Cost of one SAIL iteration (2048 steps) on AntMaze-sized inputs, per phase, on this machine.
 
-    python benchmarks/sail_iteration.py [--iterations 3]
+    python benchmarks/sail_iteration.py [--iterations 3] [--policy subgoal|mlp]
 
 The ant runs the U-maze (policy input 31-d, body state 29-d, 8 actions), imitating point demonstrations in the
-goal space. Pre-training is cut short: only the iterations are timed. Beside them, in the same run:
+goal space, as the default `xmorph train --expert point --imitator ant` does: the shipped controller, the
+`SubgoalPolicy` (`--policy mlp`: the paper's MLP policy and a learnt inverse model instead, written to
+sail_iteration_mlp.json). Pre-training is cut short: only the iterations are timed. Beside them, in the same run:
 - the bare environment's step rate with random actions, and the collection rate with the policy;
 - acting per step with a torch batch-1 forward against the numpy copy of the policy mean that rollouts use;
 - the reward labelling as the authors' code does it (E_expert[phi] recomputed over all expert states at every
@@ -22,6 +24,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import env_step_rate, record_start, write_result
+from xmorph.cli import _shipped_controller
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
@@ -65,13 +68,16 @@ def policy_forward(policy, steps: int = 2048) -> dict[str, float]:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--policy", choices=("subgoal", "mlp"), default="subgoal")
     args = parser.parse_args()
     record_start()
     run_dir = Path("runs") / "bench-sail-iteration"
     shutil.rmtree(run_dir, ignore_errors=True)
     cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, num_demos=50,
                      explore_steps=2048, inverse_pretrain_updates=100, predictor_epochs=5, pretrain_updates=100,
-                     eval_every=10**6, checkpoint_every=10**6, value_warmup=0)
+                     eval_every=10**6, checkpoint_every=10**6, value_warmup=0, policy=args.policy,
+                     controller=_shipped_controller("ant") if args.policy == "subgoal" else None,
+                     subgoal_cells=0.5 if args.policy == "subgoal" else None)
     trainer = SAILTrainer(cfg, Run(run_dir, cfg.resolved().to_dict(), tensorboard=False))
     rate = env_step_rate("ant", "umaze")
     trainer.train(progress=False)
@@ -82,6 +88,8 @@ def main() -> None:
     labelling = reward_labelling()
     forward = policy_forward(trainer.ac.policy)
     result = {
+        "policy": args.policy,
+        "controller": cfg.controller,
         "iterations_timed": args.iterations,
         "steps_per_iteration": cfg.steps_per_iteration,
         "sizes": {"policy_input": trainer.obs_dim, "body_state": trainer.state_dim, "action": trainer.act_dim,
@@ -94,7 +102,7 @@ def main() -> None:
         "reward_labelling": labelling,
         "policy_forward": forward,
     }
-    path = write_result("sail_iteration", result)
+    path = write_result("sail_iteration" if args.policy == "subgoal" else "sail_iteration_mlp", result)
     print(f"one iteration: {total:.2f} s ({', '.join(f'{k} {v:.2f}' for k, v in per_iteration.items())})")
     print(f"env {rate:.0f} steps/s bare, {collect_rate:.0f} collecting ({collect_rate / rate:.0%})")
     print(f"reward labelling: authors' way {labelling['authors_per_step_expert_mean_s']:.2f} s, "

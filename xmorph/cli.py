@@ -87,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--subgoal-min", type=float, default=0.25, help="nearest subgoal, cells (default 0.25)")
     t.add_argument("--subgoal-max", type=float, default=1.0, help="farthest subgoal, cells (default 1)")
     t.add_argument("--min-log-std", type=float, default=None, help="floor of the policy's log-std")
+    t.add_argument("--reach-radius", type=float, default=0.15,
+                   help="a subgoal counts as reached within this many cells (default 0.15)")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
     e.add_argument("--episodes", type=int, default=100)
@@ -290,7 +292,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
         cfg = ControllerConfig(morphology=args.morphology, steps=args.steps, seed=args.seed,
                                torch_threads=args.threads, init_from=args.init_from,
                                subgoal_min=args.subgoal_min, subgoal_max=args.subgoal_max,
-                               min_log_std=args.min_log_std)
+                               min_log_std=args.min_log_std, reach_radius=args.reach_radius)
         run_dir = Path(args.runs_dir) / (args.name or default_run_name("controller", args.morphology))
         print(f"training the {args.morphology} controller for {args.steps} steps; run folder {run_dir}")
         train_controller(cfg, run_dir)
@@ -329,6 +331,8 @@ def _controller_command(cfg) -> str:
         cmd += f" --subgoal-min {cfg.subgoal_min} --subgoal-max {cfg.subgoal_max}"
     if cfg.min_log_std is not None:
         cmd += f" --min-log-std {cfg.min_log_std}"
+    if cfg.reach_radius != 0.15:
+        cmd += f" --reach-radius {cfg.reach_radius}"
     return cmd
 
 
