@@ -181,3 +181,21 @@ def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_
     torch.optim.SGD(policy.parameters(), lr=0.1).step()
     assert all(torch.equal(a, b) for a, b in zip(before, controller.parameters()))
     assert all(p.grad is None for p in policy.predictor.parameters())
+
+
+def test_a_failure_counts_as_staying_failed_for_ever():
+    """collect() marks episodes that end without success (a flipped ant) as failed, and absorb_failures turns
+    such a step's reward r into r / (1 - gamma), the return of receiving r at every later step."""
+    from xmorph.policy import flatten_goal_obs
+    from xmorph.registration import make_maze_env
+    from xmorph.sail.ppo import ActorCritic
+    from xmorph.sail.rollout import collect
+    from xmorph.sail.trainer import absorb_failures
+
+    env = make_maze_env("ant", "umaze")
+    ac = ActorCritic(31, 8, hidden=(8,), cell_size=4.0, init_log_std=0.5)  # wide noise: the ant soon flips
+    r = collect(env, ac.policy, 1500, np.random.default_rng(0), lambda o: flatten_goal_obs(o, 4.0))
+    assert r.failed.sum() >= 1
+    np.testing.assert_array_equal(r.failed, r.terminated)  # nothing reached the goal, every termination failed
+    rewards = np.array([-1.0, -1.0, 2.0], np.float32)
+    np.testing.assert_allclose(absorb_failures(rewards, np.array([0, 1, 0]), 0.99), [-1.0, -100.0, 2.0], rtol=1e-6)

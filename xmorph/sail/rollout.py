@@ -27,6 +27,7 @@ class Rollout:
     terminated: np.ndarray   # (n,) 1 where the episode truly ended (no future)
     episode_end: np.ndarray  # (n,) 1 where the episode ended for any reason, or the rollout was cut
     successes: list[bool]    # info["success"] of each finished episode
+    failed: np.ndarray | None = None       # (n,) 1 where the episode ended without success (a fall, a flip)
     states: np.ndarray | None = None       # body states, filled in by the user of the rollout if needed
     next_states: np.ndarray | None = None
 
@@ -46,6 +47,7 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
     means = np.zeros((steps, act_dim))
     rewards = np.zeros(steps, np.float32)
     term = np.zeros(steps, np.float32)
+    failed = np.zeros(steps, np.float32)
     end = np.zeros(steps, np.float32)
     successes: list[bool] = []
     mean_of = policy.numpy_mean()
@@ -59,6 +61,7 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
         obs, rewards[t], terminated, truncated, info = env.step(np.clip(means[t] + std * noise[t], -1.0, 1.0))
         x = next_obs[t] = inputs_of(obs)
         term[t] = terminated
+        failed[t] = terminated and not info.get("success", False)
         if terminated or truncated:
             end[t] = 1.0
             successes.append(bool(info.get("success", False)))
@@ -70,7 +73,7 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
                                   torch.as_tensor(np.log(std))).numpy()
     f32 = np.float32
     return Rollout(obs_buf.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
-                   term, end, successes)
+                   term, end, successes, failed)
 
 
 def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOConfig,

@@ -114,6 +114,11 @@ class SAILConfig:
     gp_weight: float = 1.0
     reward_scale: float | None = None
     """Scale of phi(s') - E_expert[phi]; None is the paper's 1/T with T the time limit."""
+    absorbing_failures: bool = True
+    """A failure that ends the episode (a flip) counts as staying in the failed state for ever: its step's
+    reward r becomes r / (1 - gamma). The Wasserstein reward is negative on average on the imitator's states,
+    so without this, ending an episode by falling over pays (the reward bias that Kostrikov et al.'s
+    absorbing states remove in adversarial imitation)."""
 
     # PPO with KL prior (Section 4.4)
     use_kl: bool = True
@@ -343,7 +348,10 @@ class SAILTrainer:
             return np.zeros(len(rollout.actions), np.float32), self.critic.wasserstein(self.expert_states, imitator)
         w = self.critic.fit(self.expert_states, imitator, steps=self.cfg.critic_steps,
                             seed=self.cfg.seed * 100_003 + self.iteration)
-        return self.critic.reward(imitator).numpy(), w
+        rewards = self.critic.reward(imitator).numpy()
+        if self.cfg.absorbing_failures and rollout.failed is not None:
+            rewards = absorb_failures(rewards, rollout.failed, self.cfg.ppo.gamma)
+        return rewards, w
 
     @property
     def _learns_inverse(self) -> bool:
@@ -485,6 +493,12 @@ class SAILTrainer:
         self.timings = dict(state.get("timings", {}))
         self.run.truncate_metrics(self.iteration)
         return True
+
+
+def absorb_failures(rewards: np.ndarray, failed: np.ndarray, gamma: float) -> np.ndarray:
+    """Rewards where a failed step's reward r is received for ever after: r / (1 - gamma) (see
+    `SAILConfig.absorbing_failures`)."""
+    return np.where(failed > 0, rewards / (1.0 - gamma), rewards).astype(np.float32)
 
 
 def _mean(xs: list[bool]) -> float:
