@@ -90,13 +90,15 @@ def test_train_command_same_body(cli, tmp_path):
     assert code == 0, err and "success" in out
 
 
-def test_cross_morphology_sail_with_a_goal_controller(tmp_path):
-    """Point demonstrations, an ant imitator, a (tiny, untrained) ant controller as g: the pipeline runs."""
+@pytest.mark.parametrize("maze", ["umaze", "medium", "large"])
+def test_cross_morphology_sail_with_a_goal_controller(tmp_path, maze):
+    """Point demonstrations, an ant imitator, a (tiny, untrained) ant controller as g: the pipeline runs in
+    every built-in maze, writes a run folder and evaluates."""
     from xmorph.goal_controller import ControllerConfig, train_controller
 
     ctl = ControllerConfig(morphology="ant", steps=256, steps_per_iteration=256, eval_every=10**6, hidden=(16,))
     train_controller(ctl, tmp_path / "ctl", progress=False)
-    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", num_demos=3, lookahead=50,
+    cfg = SAILConfig(expert="point", imitator="ant", maze=maze, num_demos=3, lookahead=50,
                      controller=str(tmp_path / "ctl" / "checkpoints" / "latest.pt"), explore_steps=256,
                      iterations=1, steps_per_iteration=256, predictor_epochs=2, inverse_pretrain_updates=5,
                      pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(32,),
@@ -105,7 +107,9 @@ def test_cross_morphology_sail_with_a_goal_controller(tmp_path):
     assert metrics["step"] == 1 and np.isfinite(metrics["wasserstein"])
     from xmorph.runs import Run
 
-    assert Run(tmp_path / "run", resume=True).config["state_space"] == "goal"
+    run = Run(tmp_path / "run", resume=True)
+    assert run.config["state_space"] == "goal" and run.config["policy"] == "subgoal"
+    assert "eval/success_rate" in metrics and (tmp_path / "run" / "checkpoints" / "pretrained.pt").is_file()
 
 
 def test_cross_morphology_prior_moves_the_ant_towards_its_first_subgoal(tmp_path):
