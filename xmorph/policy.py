@@ -156,7 +156,8 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
         path = ckpt
     if not path.is_file():
         raise XmorphError(f"no policy {text!r}: not 'expert:NAME', 'random', a checkpoint file or a run folder")
-    return load_policy_module(path).act
+    module = load_policy_module(path)
+    return module.frozen_act() if hasattr(module, "frozen_act") else module.act  # numpy acting: 3x faster
 
 
 def load_policy_module(path: str | os.PathLike) -> nn.Module:

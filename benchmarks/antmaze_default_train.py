@@ -1,0 +1,59 @@
+"""Wall-clock of the main command, exactly as a user runs it, on this machine:
+
+    python benchmarks/antmaze_default_train.py
+
+Runs `xmorph train --expert point --imitator ant` with every default (U-maze, 50 generated point demonstrations,
+the shipped ant controller, 100 SAIL iterations) into runs/default-point-ant/ (removed first), timing it end to
+end, then `xmorph evaluate` on the run folder (100 episodes, with the trajectory plot). Beside it, in the same
+invocation, the bare environment's step rate with random actions, against the collection rate of the run (its
+env steps over the time spent collecting). Writes benchmarks/results/antmaze_default_train.json and copies the
+trajectory plot to antmaze_default_train_trajectories.png.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from benchmarks.common import RESULTS, env_step_rate, record_start, write_result
+
+RUN = Path("runs") / "default-point-ant"
+
+
+def main() -> None:
+    record_start()
+    shutil.rmtree(RUN, ignore_errors=True)
+    bare = env_step_rate("ant", "umaze", steps=4096)
+    xmorph = [sys.executable, "-m", "xmorph.cli"]
+    start = time.perf_counter()
+    subprocess.run([*xmorph, "train", "--expert", "point", "--imitator", "ant", "--runs-dir", str(RUN.parent),
+                    "--name", RUN.name], check=True)
+    train_s = time.perf_counter() - start
+    start = time.perf_counter()
+    subprocess.run([*xmorph, "evaluate", str(RUN), "--episodes", "100"], check=True)
+    evaluate_s = time.perf_counter() - start
+    last = torch.load(RUN / "checkpoints" / "latest.pt", weights_only=False)
+    timings = last["timings"]
+    collect_rate = last["env_steps"] / timings["collect"]
+    evaluation = json.loads((RUN / "evaluation.json").read_text())
+    shutil.copy(RUN / "trajectories.png", RESULTS / "antmaze_default_train_trajectories.png")
+    init = [json.loads(line) for line in (RUN / "metrics.jsonl").read_text().splitlines()][0]
+    result = {"run_dir": str(RUN), "train_wall_seconds": train_s, "evaluate_wall_seconds": evaluate_s,
+              "seconds_per_phase": timings, "sail_env_steps": last["env_steps"],
+              "pretrain_env_steps": last["pretrain_env_steps"],
+              "bare_env_steps_per_second": bare, "collect_steps_per_second": collect_rate,
+              "collect_fraction_of_bare_env": collect_rate / bare,
+              "init_success_rate_20_episodes": init.get("init/success_rate"), "evaluation": evaluation}
+    path = write_result("antmaze_default_train", result)
+    print(f"train {train_s / 60:.1f} min, evaluate {evaluate_s:.0f} s; collection {collect_rate:.0f} steps/s = "
+          f"{collect_rate / bare:.0%} of the bare env's {bare:.0f}\nwrote {path}")
+
+
+if __name__ == "__main__":
+    main()
