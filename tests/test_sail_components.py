@@ -199,3 +199,14 @@ def test_a_failure_counts_as_staying_failed_for_ever():
     np.testing.assert_array_equal(r.failed, r.terminated)  # nothing reached the goal, every termination failed
     rewards = np.array([-1.0, -1.0, 2.0], np.float32)
     np.testing.assert_allclose(absorb_failures(rewards, np.array([0, 1, 0]), 0.99), [-1.0, -100.0, 2.0], rtol=1e-6)
+
+
+@pytest.mark.parametrize("kind, context_dim, residual", [("vae", 0, True), ("mlp", 0, False), ("mlp", 2, True)])
+def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
+    rng = np.random.default_rng(0)
+    f = StatePredictor(3, kind=kind, hidden=16, latent_dim=8, context_dim=context_dim, residual=residual)
+    paths = [np.cumsum(rng.normal(0, 0.1, (30, 3)), axis=0) for _ in range(3)]
+    f.fit(paths, epochs=2, contexts=[rng.normal(size=(30, context_dim)) for _ in paths])
+    s, c = rng.normal(size=(5, 3)), rng.normal(size=(5, context_dim))
+    want = f(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32) if context_dim else None)
+    np.testing.assert_allclose(f.numpy_forward()(s, c if context_dim else None), want.numpy(), atol=1e-5)

@@ -44,13 +44,18 @@ def as_tensor(x: np.ndarray | torch.Tensor) -> torch.Tensor:
     return x if isinstance(x, torch.Tensor) else torch.as_tensor(np.asarray(x), dtype=torch.float32)
 
 
-def numpy_mlp(seq: nn.Sequential):
+def numpy_mlp(seq: nn.Sequential, outputs: int | None = None):
     """A frozen float64 numpy copy of an `mlp` (Linear layers with ReLU or Tanh between them): ``f(x) -> y``.
-    Per-step acting through numpy costs a third of torch's batch-1 overhead."""
+    Per-step acting through numpy costs a third of torch's batch-1 overhead. `outputs` keeps only the first
+    outputs of the last layer (the VAE encoder's latent mean, without its log-variance)."""
     layers = []
-    for m in seq:
+    last = max(i for i, m in enumerate(seq) if isinstance(m, nn.Linear))
+    for i, m in enumerate(seq):
         if isinstance(m, nn.Linear):
-            layers.append((m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64)))
+            w, b = m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64)
+            if i == last and outputs is not None:
+                w, b = w[:, :outputs], b[:outputs]
+            layers.append((w, b))
         elif isinstance(m, nn.Tanh):
             layers.append(np.tanh)
         elif isinstance(m, nn.ReLU):

@@ -108,8 +108,8 @@ class StatePredictor(nn.Module):
         if self.kind == "mlp":
             net = numpy_mlp(self.net)
         else:  # the latent mean only: the encoder's log-variance half is not needed at inference
-            encoder, decoder, latent = numpy_mlp(self.encoder), numpy_mlp(self.decoder), self.latent_dim
-            net = lambda x: decoder(encoder(x)[..., :latent])  # noqa: E731
+            encoder, decoder = numpy_mlp(self.encoder, outputs=self.latent_dim), numpy_mlp(self.decoder)
+            net = lambda x: decoder(encoder(x))  # noqa: E731
         residual, conditioned = self.residual, self.context_dim > 0
 
         def forward(s: np.ndarray, context: np.ndarray | None = None) -> np.ndarray:
