@@ -39,7 +39,7 @@ def test_saved_policy_checkpoint_reloads_identically(tmp_path):
     path = save_policy(torch_policy, tmp_path / "policy.pt")
     policy = load_policy(path)
     obs, _ = env.reset(seed=0)
-    np.testing.assert_allclose(policy(obs), torch_policy.act(obs))
+    np.testing.assert_allclose(policy(obs), torch_policy.act(obs), rtol=1e-5, atol=1e-6)  # numpy f64 vs torch f32
     result = evaluate_policy(policy, env, episodes=2, progress=False)
     assert result.episodes == 2
 

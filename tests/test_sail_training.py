@@ -146,3 +146,30 @@ def test_cross_morphology_prior_moves_the_ant_towards_its_first_subgoal(tmp_path
     towards = closing(lambda obs, sub: prior(obs))  # g(s, f(s, goal)), re-predicting the subgoal every step
     random = closing(lambda obs, sub: rng.uniform(-1, 1, 8))
     assert towards > random + 0.15, (towards, random)
+
+
+def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
+    """The dynamics-mismatch path: demonstrations of the standard swimmer on Swimmer-v5 (a random policy stands in
+    for the expert here), a light swimmer imitating them on its own Swimmer-v5, full-state SAIL; it runs and
+    scores by return."""
+    from xmorph.demos import load_demos, rollout, save_minari
+    from xmorph.registration import make_task_env
+
+    env = make_task_env("swimmer")
+    rng = np.random.default_rng(0)
+    demos = [rollout(env, lambda obs: rng.uniform(-1, 1, 2), seed=k) for k in range(2)]
+    folder = save_minari(demos, "test/swimmer-v0", env, tmp_path / "data")
+    back = load_demos(folder, expert="swimmer", flat=True)
+    assert len(back) == 2 and back[0].states.shape == (1001, 8)
+    np.testing.assert_allclose(back[0].states, demos[0].observations)
+    cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), iterations=2,
+                     steps_per_iteration=256, explore_steps=256, predictor_epochs=2, inverse_pretrain_updates=5,
+                     pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(16,),
+                     value_warmup=0)
+    metrics = train(cfg, tmp_path / "run", progress=False)
+    assert metrics["step"] == 2 and np.isfinite(metrics["eval/mean_return"])
+    from xmorph.runs import Run
+
+    assert Run(tmp_path / "run", resume=True).config["state_space"] == "full"
+    with pytest.raises(Exception, match="needs demos"):
+        SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None).resolved()

@@ -28,15 +28,18 @@ SUCCESS_RADIUS = 0.45
 
 @dataclass
 class Trajectory:
-    """One episode. Arrays over time: T actions and T+1 observations (the last is the final state)."""
+    """One episode. Arrays over time: T actions and T+1 observations (the last is the final state).
+
+    A maze episode has goals and goal-space positions; an episode of a standard Gymnasium task (flat
+    observations, e.g. Ant-v5) has None there and its observations are its states."""
 
     observations: np.ndarray    # (T+1, obs_dim) the body's policy observation
-    achieved_goals: np.ndarray  # (T+1, 2) x, y in metres
-    desired_goals: np.ndarray   # (T+1, 2) goal in metres
-    positions: np.ndarray       # (T+1, 2) x, y in the goal space (maze-cell units)
+    achieved_goals: np.ndarray | None  # (T+1, 2) x, y in metres
+    desired_goals: np.ndarray | None   # (T+1, 2) goal in metres
+    positions: np.ndarray | None       # (T+1, 2) x, y in the goal space (maze-cell units)
     actions: np.ndarray         # (T, act_dim)
     rewards: np.ndarray         # (T,)
-    success: np.ndarray         # (T+1,) bool, within 0.45 m of the goal
+    success: np.ndarray         # (T+1,) bool, within 0.45 m of the goal (all False without a goal)
     goal_cell_reached: np.ndarray | None = None  # (T+1,) bool, inside the goal's maze cell
     terminated: bool = False
     truncated: bool = False
@@ -58,6 +61,8 @@ class Trajectory:
         """What a maze policy sees at each step (see `xmorph.policy.flatten_goal_obs`)."""
         from xmorph.policy import flatten_goal_obs
 
+        if self.desired_goals is None:
+            return self.observations
         return flatten_goal_obs({"observation": self.observations, "achieved_goal": self.achieved_goals,
                                  "desired_goal": self.desired_goals}, self.cell_size)
 
@@ -76,11 +81,13 @@ def body_states(observation: np.ndarray, achieved_goal: np.ndarray, goal_in_obse
 # --------------------------------------------------------------------------------------------------------------
 
 
-def rollout(env: gym.Env, policy: Callable[[dict[str, np.ndarray]], np.ndarray], seed: int | None = None,
+def rollout(env: gym.Env, policy: Callable[[Any], np.ndarray], seed: int | None = None,
             options: dict[str, Any] | None = None) -> Trajectory:
-    """Run one episode of `policy` in a (wrapped) MazeEnv and record it."""
+    """Run one episode of `policy` in a (wrapped) MazeEnv, or in a task with flat observations, and record it."""
     maze_env = env.unwrapped
     obs, info = env.reset(seed=seed, options=options)
+    if not isinstance(obs, dict):
+        return _flat_rollout(env, policy, obs)
     if hasattr(policy, "reset"):
         policy.reset()
     observations, infos = [obs], [info]
@@ -109,6 +116,21 @@ def rollout(env: gym.Env, policy: Callable[[dict[str, np.ndarray]], np.ndarray],
         goal_in_observation=maze_env.morphology.goal_in_observation,
         cell_size=maze_env.cell_size,
     )
+
+
+def _flat_rollout(env: gym.Env, policy: Callable, obs: np.ndarray) -> Trajectory:
+    observations, actions, rewards = [obs], [], []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = np.asarray(policy(obs), dtype=np.float64)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        actions.append(action)
+        rewards.append(reward)
+        observations.append(obs)
+    return Trajectory(observations=np.array(observations, dtype=np.float64), achieved_goals=None,
+                      desired_goals=None, positions=None, actions=np.array(actions).reshape(len(actions), -1),
+                      rewards=np.array(rewards, dtype=np.float64), success=np.zeros(len(observations), bool),
+                      terminated=bool(terminated), truncated=bool(truncated))
 
 
 def collect_demonstrations(env: gym.Env, policy: Callable, n: int, seed: int = 0, only_successful: bool = True,
@@ -160,6 +182,12 @@ def save_minari(trajectories: list[Trajectory], dataset_id: str, env: gym.Env, r
 
     buffers = []
     for k, t in enumerate(trajectories):
+        if t.achieved_goals is None:  # a flat-observation task
+            buffers.append(EpisodeBuffer(
+                id=k, observations=t.observations, actions=t.actions, rewards=list(t.rewards),
+                terminations=[False] * (len(t) - 1) + [t.terminated],
+                truncations=[False] * (len(t) - 1) + [t.truncated]))
+            continue
         buffers.append(EpisodeBuffer(
             id=k,
             observations={"observation": t.observations, "achieved_goal": t.achieved_goals,
@@ -211,16 +239,19 @@ def find_dataset(path_or_id: str | os.PathLike) -> Path:
 
 
 def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: float | None = None,
-               min_length: int = 2) -> list[Trajectory]:
-    """Read a Minari dataset of goal-conditioned maze episodes as trajectories of the `expert` morphology.
+               min_length: int = 2, flat: bool = False) -> list[Trajectory]:
+    """Read a Minari dataset of goal-conditioned maze episodes as trajectories of the `expert` morphology, or
+    with `flat`, episodes of the expert's standard Gymnasium task (flat observations, e.g. D4RL's MuJoCo sets).
 
-    The observation must be a goal dict (as PointMaze/AntMaze and ours); its dimensions must match what
-    the expert body observes and does, or this says which does not fit.
+    A maze dataset's observation must be a goal dict (as PointMaze/AntMaze and ours); the dimensions must
+    match what the expert body observes and does, or this says which does not fit.
     """
     import minari
 
     folder = find_dataset(path_or_id)
     dataset = minari.MinariDataset(folder / "data")
+    if flat:
+        return _load_flat_demos(dataset, folder, expert, min_length)
     morph = get_morphology(expert)
     from xmorph.maze_env import MazeEnv
 
@@ -266,6 +297,35 @@ def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: 
             goal_in_observation=morph.goal_in_observation,
             cell_size=cell,
         ))
+    if not trajectories:
+        raise XmorphError(f"dataset {folder} has no episodes")
+    return trajectories
+
+
+def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> list[Trajectory]:
+    from xmorph.registration import make_task_env
+
+    probe = make_task_env(expert)
+    obs_dim, act_dim = probe.observation_space.shape[0], probe.action_space.shape[0]
+    probe.close()
+    space = dataset.observation_space
+    if not isinstance(space, gym.spaces.Box):
+        raise XmorphError(f"dataset {folder}: observations are {type(space).__name__}, not flat (Box) as a "
+                          "standard Gymnasium task's")
+    if space.shape[0] != obs_dim or dataset.action_space.shape[0] != act_dim:
+        raise XmorphError(f"dataset {folder}: observation has {space.shape[0]} dims and action "
+                          f"{dataset.action_space.shape[0]}, but expert {expert!r} observes {obs_dim} and acts "
+                          f"with {act_dim} in its standard task")
+    trajectories = []
+    for ep in dataset.iterate_episodes():
+        if len(ep.actions) < min_length - 1:
+            continue
+        observations = np.asarray(ep.observations, dtype=np.float64)
+        trajectories.append(Trajectory(
+            observations=observations, achieved_goals=None, desired_goals=None, positions=None,
+            actions=np.asarray(ep.actions, dtype=np.float64).reshape(len(ep.actions), -1),
+            rewards=np.asarray(ep.rewards, dtype=np.float64), success=np.zeros(len(observations), bool),
+            terminated=bool(ep.terminations[-1]), truncated=bool(ep.truncations[-1])))
     if not trajectories:
         raise XmorphError(f"dataset {folder} has no episodes")
     return trajectories

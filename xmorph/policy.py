@@ -49,7 +49,12 @@ def relative_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarra
     return np.concatenate([obs["observation"], (obs["desired_goal"] - obs["achieved_goal"]) / cell_size], axis=-1)
 
 
-GOAL_INPUTS = {"absolute": flatten_goal_obs, "relative": relative_goal_obs}
+def flat_obs(obs: np.ndarray, cell_size: float) -> np.ndarray:
+    """The input for a task with flat observations (a standard Gymnasium task): the observation itself."""
+    return np.asarray(obs, dtype=np.float64)
+
+
+GOAL_INPUTS = {"absolute": flatten_goal_obs, "relative": relative_goal_obs, "flat": flat_obs}
 
 
 class GaussianMLPPolicy(nn.Module):

@@ -8,6 +8,7 @@ works without importing xmorph first.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from pathlib import Path
 
 import gymnasium as gym
 
@@ -44,9 +45,10 @@ def make_maze_env(morphology: str, maze: str, **kwargs) -> gym.Env:
 
 def make_task_env(morphology: str, task: str | None = None, **kwargs) -> gym.Env:
     """The body's standard Gymnasium task on its own (modified) body: ``gym.make("Ant-v5", xml_file=...)`` for
-    `heavy_ant`, for example. `task` overrides the morphology's `task` field."""
-    import tempfile
+    `heavy_ant`, for example. `task` overrides the morphology's `task` field.
 
+    The compiled XML lives in a cache folder named by its content (`body_xml`), not in a temporary one, so
+    that the env's spec can be made again later (Minari does, when it writes a dataset)."""
     from xmorph.errors import XmorphError
     from xmorph.morphology import get_morphology
 
@@ -54,6 +56,28 @@ def make_task_env(morphology: str, task: str | None = None, **kwargs) -> gym.Env
     task = task or morph.task
     if task is None:
         raise XmorphError(f"morphology {morph.name!r} names no standard task (field 'task', e.g. Ant-v5)")
-    with tempfile.TemporaryDirectory(prefix=f"xmorph-{morph.name}-") as tmp:
-        xml = morph.write_xml(tmp)
-        return gym.make(task, xml_file=str(xml), **kwargs)  # the model is compiled here; the file may go
+    return gym.make(task, xml_file=str(body_xml(morph.name)), **kwargs)
+
+
+def body_xml(morphology: str) -> Path:
+    """The morphology's compiled XML in $XMORPH_CACHE (default ~/.cache/xmorph)/bodies/<name>-<hash>/."""
+    import hashlib
+    import os
+    import shutil
+    import tempfile
+
+    from xmorph.morphology import get_morphology
+
+    morph = get_morphology(morphology)
+    root = Path(os.environ.get("XMORPH_CACHE", Path.home() / ".cache" / "xmorph")) / "bodies"
+    root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"xmorph-{morph.name}-", dir=root) as tmp:
+        xml = morph.write_xml(tmp, f"{morph.name}.xml")
+        digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(Path(tmp).iterdir()))).hexdigest()[:12]
+        folder = root / f"{morph.name}-{digest}"
+        if not folder.exists():
+            try:
+                shutil.copytree(tmp, folder)
+            except FileExistsError:  # another process wrote the same body meanwhile
+                pass
+    return folder / xml.name

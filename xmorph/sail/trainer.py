@@ -27,11 +27,10 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from xmorph.demos import Trajectory, body_states, collect_demonstrations, load_demos
+from xmorph.demos import Trajectory, collect_demonstrations, load_demos
 from xmorph.errors import XmorphError
-from xmorph.evaluate import evaluate_policy
 from xmorph.experts import make_expert
-from xmorph.policy import flatten_goal_obs, policy_entry, save_policy
+from xmorph.policy import policy_entry, save_policy
 from xmorph.maze_env import SUCCESS_RADIUS
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
@@ -44,6 +43,7 @@ from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
+from xmorph.tasks import make_task
 
 
 @dataclass
@@ -52,7 +52,9 @@ class SAILConfig:
 
     expert: str = "point"
     imitator: str = "point"
-    maze: str = "umaze"
+    maze: str | None = "umaze"
+    """The maze, or None for the imitator's standard Gymnasium task (its morphology's `task`, e.g. Ant-v5),
+    which needs `demos`: a Minari dataset of the expert on its own standard task."""
     demos: str | None = None
     """A Minari dataset (folder or id); None generates `num_demos` scripted demonstrations."""
     num_demos: int = 50
@@ -141,10 +143,14 @@ class SAILConfig:
     def resolved(self) -> SAILConfig:
         space = self.state_space
         if space == "auto":
-            space = "full" if self.expert == self.imitator else "goal"
-        if space == "full" and self.expert != self.imitator:
-            raise XmorphError("state_space 'full' needs the expert and the imitator to have the same body; "
-                              "use 'goal'")
+            space = "full" if self.expert == self.imitator or not self.maze else "goal"
+        if space == "full" and self.expert != self.imitator and self.maze:
+            raise XmorphError("state_space 'full' in a maze needs the expert and the imitator to have the same "
+                              "body; use 'goal'")
+        if space == "goal" and not self.maze:
+            raise XmorphError("a Gymnasium task has no goal space: use state_space 'full'")
+        if not self.maze and not self.demos:
+            raise XmorphError("a Gymnasium task (maze None) needs demos: a Minari dataset of the expert")
         ppo = dataclasses.replace(self.ppo, kl_coef=self.kl_coef if self.use_kl else 0.0)
         goal_conditioned = space == "goal" if self.goal_conditioned is None else self.goal_conditioned
         policy = ("subgoal" if self.controller else "mlp") if self.policy == "auto" else self.policy
@@ -171,16 +177,11 @@ class SAILTrainer:
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
-        self.env = make_maze_env(cfg.imitator, cfg.maze)
-        self.eval_env = make_maze_env(cfg.imitator, cfg.maze)
-        maze_env = self.env.unwrapped
-        self.cell_size = maze_env.cell_size
-        self.goal_in_obs = maze_env.morphology.goal_in_observation
-        self.time_limit = self.env.spec.max_episode_steps
-        obs_space = self.env.observation_space
-        self.obs_dim = obs_space["observation"].shape[0] + 4
-        self.state_dim = obs_space["observation"].shape[0] + (0 if self.goal_in_obs else 2)
-        self.act_dim = self.env.action_space.shape[0]
+        self.task = make_task(cfg.imitator, cfg.maze)
+        self.env, self.eval_env = self.task.env, self.task.eval_env
+        self.cell_size, self.goal_in_obs = self.task.cell_size, self.task.goal_in_obs
+        self.time_limit = self.task.time_limit
+        self.obs_dim, self.state_dim, self.act_dim = self.task.obs_dim, self.task.state_dim, self.task.act_dim
         self.space = (StateSpace.full(self.state_dim) if cfg.state_space == "full"
                       else StateSpace.goal(self.cell_size))
 
@@ -210,7 +211,8 @@ class SAILTrainer:
         policy = (SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.obs_dim, cfg.sigma)
                   if cfg.policy == "subgoal" else None)
         self.ac = ActorCritic(self.obs_dim, self.act_dim, hidden=cfg.hidden, cell_size=self.cell_size,
-                              init_log_std=float(np.log(cfg.sigma)), policy=policy)
+                              init_log_std=float(np.log(cfg.sigma)), goal_input=self.task.goal_input,
+                              policy=policy)
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.iteration = 0
         self.env_steps = 0
@@ -295,7 +297,7 @@ class SAILTrainer:
     def pretrain_state_predictor(self) -> None:
         cfg = self.cfg
         seqs = [self._expert_sail_states(d) for d in self.demos]
-        goals = [d.desired_goals / d.cell_size for d in self.demos]
+        goals = [d.desired_goals / d.cell_size for d in self.demos] if cfg.goal_conditioned else None
         self.predictor.fit(seqs, epochs=cfg.predictor_epochs, seed=cfg.seed, contexts=goals)
         self.critic.normalizer.fit(self.expert_states)
 
@@ -329,17 +331,10 @@ class SAILTrainer:
     # ---- one iteration --------------------------------------------------------------------------------------
     def collect(self, rng: np.random.Generator) -> Rollout:
         """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode."""
-        rollout = collect(self.env, self.ac.policy, self.cfg.steps_per_iteration, rng,
-                          lambda obs: flatten_goal_obs(obs, self.cell_size))
-        rollout.states = self._states_from_inputs(rollout.obs).astype(np.float32)
-        rollout.next_states = self._states_from_inputs(rollout.next_obs).astype(np.float32)
+        rollout = collect(self.env, self.ac.policy, self.cfg.steps_per_iteration, rng, self.task.inputs)
+        rollout.states = self.task.states_from_inputs(rollout.obs).astype(np.float32)
+        rollout.next_states = self.task.states_from_inputs(rollout.next_obs).astype(np.float32)
         return rollout
-
-    def _states_from_inputs(self, inputs: np.ndarray) -> np.ndarray:
-        """Body states recovered from policy inputs [observation, position/cell, goal/cell]."""
-        d = self.obs_dim - 4
-        observation, achieved = inputs[:, :d], inputs[:, d:d + 2] * self.cell_size
-        return body_states(observation, achieved, self.goal_in_obs)
 
     def relabel_rewards(self, rollout: Rollout) -> tuple[np.ndarray, float]:
         """Train phi on expert vs imitator states; r = scale * (phi(s') - E_expert[phi])."""
@@ -378,7 +373,7 @@ class SAILTrainer:
         """``policy(obs) -> action``: the mean of the action prior, g(s, f(s)), with no policy network; for the
         cross-morphology task, the controller following the state predictor's subgoals."""
         def act(obs: dict[str, np.ndarray]) -> np.ndarray:
-            x = as_tensor(flatten_goal_obs(obs, self.cell_size)[None])
+            x = as_tensor(self.task.inputs(obs)[None])
             mean = self.prior.mean(as_tensor(self._state(obs)[None]), self._goals(x))[0].numpy()
             return np.clip(mean.astype(np.float64), -1.0, 1.0)
 
@@ -386,11 +381,7 @@ class SAILTrainer:
 
     # ---- helpers --------------------------------------------------------------------------------------------
     def evaluate(self, episodes: int | None = None) -> dict[str, Any]:
-        result = evaluate_policy(self.ac.policy.frozen_act(), self.eval_env,
-                                 episodes=episodes or self.cfg.eval_episodes,
-                                 progress=False, keep_trajectories=False)
-        return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
-                "mean_return": result.mean_return, "flip_rate": result.flip_rate}
+        return self.task.evaluate(self.ac.policy.frozen_act(), episodes or self.cfg.eval_episodes)
 
     def _expert_sail_states(self, demo: Trajectory) -> np.ndarray:
         """The expert's states in the SAIL space: its whole state (same body) or its goal-space positions."""
@@ -398,10 +389,10 @@ class SAILTrainer:
 
     def _goals(self, inputs: torch.Tensor) -> torch.Tensor | None:
         """The goal (cells) of policy inputs [observation, position/cell, goal/cell], if f is conditioned on it."""
-        return inputs[:, -2:] if self.cfg.goal_conditioned else None
+        return self.task.goals_from_inputs(inputs) if self.cfg.goal_conditioned else None
 
-    def _state(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        return body_states(obs["observation"], obs["achieved_goal"], self.goal_in_obs)
+    def _state(self, obs) -> np.ndarray:
+        return self.task.state(obs)
 
     def _iteration_rngs(self) -> tuple[np.random.Generator, torch.Generator]:
         seed = [self.cfg.seed, 2, self.iteration]
@@ -419,7 +410,7 @@ class SAILTrainer:
             elif t % self.cfg.explore_hold == 0:
                 action = rng.uniform(-1, 1, self.act_dim)
             states.append(self._state(obs))
-            obs_list.append(flatten_goal_obs(obs, self.cell_size))
+            obs_list.append(self.task.inputs(obs))
             actions.append(action)
             obs, _, terminated, truncated, _ = self.env.step(action)
             if terminated or truncated or t == steps - 1:
@@ -434,7 +425,7 @@ class SAILTrainer:
     def _load_demos(self) -> list[Trajectory]:
         cfg = self.cfg
         if cfg.demos:
-            return load_demos(cfg.demos, expert=cfg.expert)
+            return load_demos(cfg.demos, expert=cfg.expert, flat=not cfg.maze)
         # Another body's demonstrations end where the imitator's task would: within the imitator's success
         # radius measured in goal-space cells (the point's 0.45 m is 0.45 cells, the ant's 0.45 m 0.11 cells).
         radius = SUCCESS_RADIUS * self._expert_cell_size() / self.cell_size if cfg.expert != cfg.imitator \
@@ -519,5 +510,4 @@ def train(config: SAILConfig, run_dir: str | Path, resume: bool = False, progres
         return trainer.train(resume=resume, progress=progress)
     finally:
         run.close()
-        trainer.env.close()
-        trainer.eval_env.close()
+        trainer.task.close()

@@ -1,0 +1,123 @@
+"""The imitator's task as SAIL sees it: its env, what the policy observes, the body's state, and the score.
+
+Two kinds share one interface, so that one SAIL trainer serves both:
+
+- `MazeTask`: any body in any maze (`xmorph.maze_env.MazeEnv`, goal-dict observations). The policy sees
+  [observation, position/cell, goal/cell]; the body's state is [x, y (metres), observation]; the score is the
+  success rate. Goal space: (x, y) in cells, shared with other bodies.
+- `GymTask`: a body's standard Gymnasium task (``Ant-v5``, ``Swimmer-v5``: the dynamics-mismatch suite), run on
+  the body's own compiled XML. Flat observations: the policy sees the observation, the state is the
+  observation, the score is the return. No goal space: expert and imitator must observe alike.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from xmorph.demos import body_states
+from xmorph.errors import XmorphError
+from xmorph.policy import flatten_goal_obs
+
+
+class MazeTask:
+    kind = "maze"
+    goal_input = "absolute"
+
+    def __init__(self, body: str, maze: str):
+        from xmorph.registration import make_maze_env
+
+        self.body, self.maze = body, maze
+        self.env = make_maze_env(body, maze)
+        self.eval_env = make_maze_env(body, maze)
+        maze_env = self.env.unwrapped
+        self.cell_size = maze_env.cell_size
+        self.goal_in_obs = maze_env.morphology.goal_in_observation
+        self.time_limit = self.env.spec.max_episode_steps
+        body_obs = self.env.observation_space["observation"].shape[0]
+        self.obs_dim = body_obs + 4
+        self.state_dim = body_obs + (0 if self.goal_in_obs else 2)
+        self.act_dim = self.env.action_space.shape[0]
+
+    def inputs(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return flatten_goal_obs(obs, self.cell_size)
+
+    def state(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+        return body_states(obs["observation"], obs["achieved_goal"], self.goal_in_obs)
+
+    def states_from_inputs(self, inputs: np.ndarray) -> np.ndarray:
+        """Body states recovered from policy inputs [observation, position/cell, goal/cell]."""
+        d = self.obs_dim - 4
+        return body_states(inputs[:, :d], inputs[:, d:d + 2] * self.cell_size, self.goal_in_obs)
+
+    def goals_from_inputs(self, inputs):
+        """The goal (cells) in policy inputs."""
+        return inputs[:, -2:]
+
+    def evaluate(self, policy: Callable, episodes: int) -> dict[str, Any]:
+        from xmorph.evaluate import evaluate_policy
+
+        result = evaluate_policy(policy, self.eval_env, episodes=episodes, progress=False, keep_trajectories=False)
+        return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
+                "mean_return": result.mean_return, "flip_rate": result.flip_rate}
+
+    def close(self) -> None:
+        self.env.close()
+        self.eval_env.close()
+
+
+class GymTask:
+    kind = "gym"
+    goal_input = "flat"
+    cell_size = 1.0
+    goal_in_obs = True
+
+    def __init__(self, body: str, task: str | None = None):
+        from xmorph.registration import make_task_env
+
+        self.body = body
+        self.env = make_task_env(body, task)
+        self.eval_env = make_task_env(body, task)
+        if not isinstance(self.env.observation_space, gym.spaces.Box):
+            raise XmorphError(f"{self.env.spec.id}: a GymTask needs flat (Box) observations")
+        self.time_limit = self.env.spec.max_episode_steps
+        self.obs_dim = self.state_dim = self.env.observation_space.shape[0]
+        self.act_dim = self.env.action_space.shape[0]
+
+    def inputs(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs, dtype=np.float64)
+
+    def state(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(obs, dtype=np.float64)
+
+    def states_from_inputs(self, inputs: np.ndarray) -> np.ndarray:
+        return inputs
+
+    def goals_from_inputs(self, inputs):
+        raise XmorphError("a Gymnasium task has no goal: use a predictor without goal conditioning")
+
+    def evaluate(self, policy: Callable, episodes: int, seed: int = 10_000) -> dict[str, Any]:
+        """Mean and spread of the undiscounted return over seeded episodes."""
+        returns, lengths = [], []
+        for k in range(episodes):
+            obs, _ = self.eval_env.reset(seed=seed + k)
+            total, steps, done = 0.0, 0, False
+            while not done:
+                obs, reward, terminated, truncated, _ = self.eval_env.step(policy(obs))
+                total, steps, done = total + float(reward), steps + 1, terminated or truncated
+            returns.append(total)
+            lengths.append(steps)
+        return {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+                "mean_length": float(np.mean(lengths))}
+
+    def close(self) -> None:
+        self.env.close()
+        self.eval_env.close()
+
+
+def make_task(body: str, maze: str | None) -> MazeTask | GymTask:
+    """A maze task when a maze is named, else the body's standard Gymnasium task."""
+    return MazeTask(body, maze) if maze else GymTask(body)
