@@ -121,3 +121,37 @@ class GymTask:
 def make_task(body: str, maze: str | None) -> MazeTask | GymTask:
     """A maze task when a maze is named, else the body's standard Gymnasium task."""
     return MazeTask(body, maze) if maze else GymTask(body)
+
+
+def expert_demonstrations(expert: str, imitator: str, maze: str | None, demos: str | None, num_demos: int,
+                          noise: float, seed: int) -> list:
+    """The expert's demonstrations: a Minari dataset (`demos`), or `num_demos` episodes of the scripted expert
+    in the maze. Another body's generated demonstrations end where the imitator's task would: within the
+    imitator's success radius measured in goal-space cells (the point's 0.45 m is 0.45 cells, the ant's 0.45 m
+    0.11 cells)."""
+    from xmorph.demos import collect_demonstrations, load_demos
+    from xmorph.experts import make_expert
+    from xmorph.maze_env import SUCCESS_RADIUS
+    from xmorph.registration import make_maze_env
+
+    if demos:
+        return load_demos(demos, expert=expert, flat=not maze)
+    if not maze:
+        raise XmorphError("a Gymnasium task needs demonstrations: pass a Minari dataset")
+    radius = SUCCESS_RADIUS
+    if expert != imitator:
+        radius *= _cell_size(expert, maze) / _cell_size(imitator, maze)
+    env = make_maze_env(expert, maze, success_radius=radius)
+    trajectories = collect_demonstrations(env, make_expert(expert, env, noise=noise, seed=seed), num_demos,
+                                          seed=seed, progress=False)
+    env.close()
+    return trajectories
+
+
+def _cell_size(body: str, maze: str) -> float:
+    from xmorph.registration import make_maze_env
+
+    env = make_maze_env(body, maze)
+    cell = env.unwrapped.cell_size
+    env.close()
+    return cell

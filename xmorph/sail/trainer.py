@@ -27,12 +27,9 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from xmorph.demos import Trajectory, collect_demonstrations, load_demos
+from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
-from xmorph.experts import make_expert
 from xmorph.policy import policy_entry, save_policy
-from xmorph.maze_env import SUCCESS_RADIUS
-from xmorph.registration import make_maze_env
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
@@ -43,7 +40,7 @@ from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
-from xmorph.tasks import make_task
+from xmorph.tasks import expert_demonstrations, make_task
 
 
 @dataclass
@@ -424,23 +421,8 @@ class SAILTrainer:
 
     def _load_demos(self) -> list[Trajectory]:
         cfg = self.cfg
-        if cfg.demos:
-            return load_demos(cfg.demos, expert=cfg.expert, flat=not cfg.maze)
-        # Another body's demonstrations end where the imitator's task would: within the imitator's success
-        # radius measured in goal-space cells (the point's 0.45 m is 0.45 cells, the ant's 0.45 m 0.11 cells).
-        radius = SUCCESS_RADIUS * self._expert_cell_size() / self.cell_size if cfg.expert != cfg.imitator \
-            else SUCCESS_RADIUS
-        env = make_maze_env(cfg.expert, cfg.maze, success_radius=radius)
-        demos = collect_demonstrations(env, make_expert(cfg.expert, env, noise=cfg.demo_noise, seed=cfg.seed),
-                                       cfg.num_demos, seed=cfg.seed, progress=False)
-        env.close()
-        return demos
-
-    def _expert_cell_size(self) -> float:
-        env = make_maze_env(self.cfg.expert, self.cfg.maze)
-        cell = env.unwrapped.cell_size
-        env.close()
-        return cell
+        return expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos, cfg.demo_noise,
+                                     cfg.seed)
 
     @contextlib.contextmanager
     def _timed(self, name: str):

@@ -1,0 +1,95 @@
+"""Baselines on xmorph's own policy, PPO and evaluation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+import xmorph
+from xmorph.baselines.bc import BCConfig, behavioural_cloning
+from xmorph.demos import collect_demonstrations
+from xmorph.errors import XmorphError
+from xmorph.evaluate import evaluate_policy
+from xmorph.experts import make_expert
+from xmorph.sail.ppo import ActorCritic
+
+
+def test_behavioural_cloning_learns_the_point_expert():
+    """BC on 20 scripted point demonstrations in the U-maze: the untrained policy never reaches the goal, the
+    cloned one does in most of 20 held-out episodes."""
+    torch.manual_seed(0)
+    env = xmorph.make_maze_env("point", "umaze")
+    demos = collect_demonstrations(env, make_expert("point", env, noise=0.1, seed=0), 20, seed=0, progress=False)
+    ac = ActorCritic(8, 2, hidden=(64, 64), cell_size=1.0)
+    ac.policy.normalizer.fit(np.concatenate([d.policy_inputs() for d in demos]))
+    before = evaluate_policy(ac.policy.frozen_act(), env, episodes=20, progress=False).success_rate
+    losses = behavioural_cloning(demos, ac, BCConfig(updates=3000))
+    after = evaluate_policy(ac.policy.frozen_act(), env, episodes=20, progress=False).success_rate
+    assert losses[-1] < 0.5 * losses[0]
+    assert before <= 0.2 and after >= 0.7, (before, after)
+
+
+def test_behavioural_cloning_refuses_another_action_space():
+    env = xmorph.make_maze_env("point", "umaze")
+    demos = collect_demonstrations(env, make_expert("point", env, seed=0), 1, seed=0, progress=False)
+    with pytest.raises(XmorphError, match="action space"):
+        behavioural_cloning(demos, ActorCritic(31, 8, hidden=(8,)), BCConfig(updates=1))
+
+
+def test_gail_runs_resumes_and_bc_init_starts_from_bc(tmp_path):
+    """BC-initialised GAIL on point demonstrations: it starts where BC ends, trains, and resumes."""
+    from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+
+    cfg = AdversarialConfig(method="gail", num_demos=10, bc_init=True, bc_updates=2000, iterations=2,
+                            steps_per_iteration=512, disc_steps=5, hidden=(64, 64), eval_every=1, eval_episodes=10,
+                            checkpoint_every=1, value_warmup=5)
+    train_adversarial(cfg, tmp_path / "run", progress=False)
+    from xmorph.runs import Run
+
+    rows = Run(tmp_path / "run", resume=True).metrics()
+    assert rows[0]["init/success_rate"] >= 0.7  # BC-initialised: the point already reaches the goal
+    assert np.isfinite(rows[-1]["disc_loss"])
+    run = Run(tmp_path / "run", resume=True, tensorboard=False)
+    run.update_config({**run.config, "iterations": 3})  # one more iteration, continued from the checkpoint
+    more = train_adversarial(None, tmp_path / "run", resume=True, progress=False)
+    steps = [r["step"] for r in Run(tmp_path / "run", resume=True).metrics()]
+    assert more["step"] == 3 and steps == [0, 1, 2, 3]
+
+
+def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path):
+    from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+    from xmorph.demos import rollout, save_minari
+    from xmorph.registration import make_task_env
+
+    env = make_task_env("swimmer")
+    rng = np.random.default_rng(0)
+    folder = save_minari([rollout(env, lambda obs: rng.uniform(-1, 1, 2), seed=0)], "test/swimmer-v0", env,
+                         tmp_path / "data")
+    cfg = AdversarialConfig(method="airl", expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder),
+                            iterations=1, steps_per_iteration=256, disc_steps=3, hidden=(16,), eval_every=1,
+                            eval_episodes=1)
+    metrics = train_adversarial(cfg, tmp_path / "run", progress=False)
+    assert np.isfinite(metrics["eval/mean_return"]) and np.isfinite(metrics["disc_loss"])
+    with pytest.raises(XmorphError, match="AIRL"):
+        train_adversarial(AdversarialConfig(method="airl"), tmp_path / "maze", progress=False)
+
+
+def test_gail_discriminator_rewards_expert_like_pairs_more():
+    """Trained on expert (s, a) against shifted pairs, the GAIL reward ranks the expert's pairs higher."""
+    from xmorph.baselines.adversarial import Discriminator
+
+    torch.manual_seed(0)
+    disc = Discriminator("gail", 3, 2, (32, 32), 0.99)
+    expert_s, expert_a = torch.randn(512, 3), torch.full((512, 2), 0.5)
+    other_s, other_a = torch.randn(512, 3) + 1.5, torch.full((512, 2), -0.5)
+    disc.state_norm.fit(torch.cat([expert_s, other_s]))
+    opt = torch.optim.Adam(disc.parameters(), lr=1e-3)
+    z = torch.zeros(512)
+    for _ in range(200):
+        le, lo = disc.logits(expert_s, expert_a, expert_s, z, z), disc.logits(other_s, other_a, other_s, z, z)
+        loss = torch.nn.functional.softplus(-le).mean() + torch.nn.functional.softplus(lo).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert disc.reward(expert_s, expert_a, expert_s, z, z).mean() > disc.reward(other_s, other_a, other_s, z, z).mean() + 1.0

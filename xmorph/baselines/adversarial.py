@@ -1,0 +1,255 @@
+"""GAIL and AIRL on xmorph's PPO, tasks, demonstrations and evaluation, so that differences from SAIL come from
+the methods (the baselines of the paper's Tables 4-5).
+
+    for each iteration:
+        collect `steps_per_iteration` steps of the stochastic policy
+        train the discriminator: expert transitions against the policy's
+        reward = the discriminator's reward form; PPO update (no prior)
+
+- GAIL (Ho & Ermon, 2016): D(s, a) = sigmoid(logit(s, a)) on state-action pairs; reward -log(1 - D), which is
+  softplus(logit). Needs the expert's actions in the imitator's action space.
+- AIRL, state-only (Fu et al., 2018): logit = f(s, s') - log pi(a|s) with f = g(s) + gamma h(s') - h(s); reward
+  f(s, s') - log pi(a|s) = the logit. The reward shaping g sees states only, so it transfers across dynamics.
+- `bc_init`: the policy starts from behavioural cloning (the paper's "BC-initialised GAIL").
+
+States are the task's body states (`xmorph.tasks`); runs write config, metrics and checkpoints and resume.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+from tqdm.auto import tqdm
+
+from xmorph.baselines.bc import BCConfig, behavioural_cloning
+from xmorph.errors import XmorphError
+from xmorph.policy import policy_entry
+from xmorph.runs import Run
+from xmorph.sail.nets import Normalizer, as_tensor, mlp
+from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict, gaussian_log_prob, ppo_update
+from xmorph.sail.rollout import collect, ppo_batch
+from xmorph.tasks import expert_demonstrations, make_task
+
+METHODS = ("gail", "airl")
+
+
+@dataclass
+class AdversarialConfig:
+    method: str = "gail"
+    expert: str = "point"
+    imitator: str = "point"
+    maze: str | None = "umaze"
+    demos: str | None = None
+    num_demos: int = 50
+    demo_noise: float = 0.1
+    seed: int = 0
+    bc_init: bool = False
+    bc_updates: int = 5000
+    iterations: int = 100
+    steps_per_iteration: int = 2048
+    disc_steps: int = 30
+    disc_batch: int = 256
+    disc_lr: float = 3e-4
+    disc_hidden: tuple[int, ...] = (128, 128)
+    grad_penalty: float = 1.0
+    """Gradient penalty on the discriminator at the expert's data (keeps the reward smooth, as in DAC/GAIL
+    implementations); 0 switches it off."""
+    hidden: tuple[int, ...] = (256, 256, 256)
+    init_log_std: float = float(np.log(0.3))
+    value_warmup: int = 5
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0))
+    eval_every: int = 10
+    eval_episodes: int = 20
+    checkpoint_every: int = 10
+    torch_threads: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return config_to_dict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> AdversarialConfig:
+        return config_from_dict(cls, d)
+
+
+class Discriminator(nn.Module):
+    """Logits of "expert" for transitions (s, a, s'), in the GAIL or the state-only AIRL form."""
+
+    def __init__(self, method: str, state_dim: int, act_dim: int, hidden: tuple[int, ...], gamma: float):
+        super().__init__()
+        if method not in METHODS:
+            raise XmorphError(f"adversarial method must be one of {METHODS}, got {method!r}")
+        self.method, self.gamma = method, gamma
+        self.state_norm = Normalizer(state_dim)
+        if method == "gail":
+            self.net = mlp(state_dim + act_dim, 1, hidden, nn.Tanh)
+        else:
+            self.g = mlp(state_dim, 1, hidden, nn.Tanh)
+            self.h = mlp(state_dim, 1, hidden, nn.Tanh)
+
+    def f(self, s: torch.Tensor, s_next: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
+        """AIRL's f(s, s') = g(s) + gamma (1 - done) h(s') - h(s)."""
+        x, y = self.state_norm(s), self.state_norm(s_next)
+        return (self.g(x) + self.gamma * (1.0 - done)[:, None] * self.h(y) - self.h(x)).squeeze(-1)
+
+    def logits(self, s, a, s_next, done, log_pi) -> torch.Tensor:
+        if self.method == "gail":
+            return self.net(torch.cat([self.state_norm(s), a.clamp(-1.0, 1.0)], dim=-1)).squeeze(-1)
+        return self.f(s, s_next, done) - log_pi
+
+    @torch.no_grad()
+    def reward(self, s, a, s_next, done, log_pi) -> torch.Tensor:
+        logit = self.logits(s, a, s_next, done, log_pi)
+        return F.softplus(logit) if self.method == "gail" else logit  # -log(1-D), resp. log D - log(1-D)
+
+
+def _expert_transitions(demos, task) -> dict[str, torch.Tensor]:
+    s = np.concatenate([d.states[:-1] for d in demos])
+    s_next = np.concatenate([d.states[1:] for d in demos])
+    a = np.concatenate([d.actions for d in demos])
+    done = np.concatenate([np.r_[np.zeros(len(d) - 1), float(d.terminated)] for d in demos])
+    if s.shape[1] != task.state_dim:
+        raise XmorphError(f"the expert's states have {s.shape[1]} dims, the imitator's {task.state_dim}: "
+                          "GAIL and AIRL compare whole states, so the bodies must observe alike")
+    return {"s": as_tensor(s), "a": as_tensor(a), "s_next": as_tensor(s_next), "done": as_tensor(done)}
+
+
+class AdversarialTrainer:
+    def __init__(self, config: AdversarialConfig, run: Run):
+        self.cfg = cfg = config
+        self.run = run
+        if cfg.torch_threads:
+            torch.set_num_threads(cfg.torch_threads)
+        torch.manual_seed(cfg.seed)
+        if cfg.method == "airl" and cfg.maze:
+            raise XmorphError("AIRL needs log pi(a|s) at the expert's states, which in a maze lack the goal the "
+                              "policy sees: run it on a Gymnasium task (maze None)")
+        self.task = make_task(cfg.imitator, cfg.maze)
+        self.demos = expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos,
+                                           cfg.demo_noise, cfg.seed)
+        self.expert = _expert_transitions(self.demos, self.task)
+        if cfg.method == "gail" and self.expert["a"].shape[1] != self.task.act_dim:
+            raise XmorphError("GAIL discriminates state-action pairs: the expert must act in the imitator's "
+                              "action space (use AIRL or SAIL across bodies)")
+        self.ac = ActorCritic(self.task.obs_dim, self.task.act_dim, hidden=cfg.hidden, cell_size=self.task.cell_size,
+                              init_log_std=cfg.init_log_std, goal_input=self.task.goal_input)
+        self.disc = Discriminator(cfg.method, self.task.state_dim, self.task.act_dim, cfg.disc_hidden,
+                                  cfg.ppo.gamma)
+        self.disc.state_norm.fit(self.expert["s"])
+        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.disc_lr)
+        self.iteration = self.env_steps = 0
+
+    def train(self, resume: bool = False, progress: bool = True) -> dict[str, Any]:
+        cfg = self.cfg
+        if not (resume and self.load()):
+            self.ac.policy.normalizer.fit(np.concatenate([d.policy_inputs() for d in self.demos]))
+            if cfg.bc_init:
+                behavioural_cloning(self.demos, self.ac, BCConfig(updates=cfg.bc_updates, seed=cfg.seed))
+            self.run.log(0, env_steps=0, **{f"init/{k}": v for k, v in self.evaluate().items()})
+            self.save()
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc=cfg.method.upper(), unit="it",
+                   disable=not progress)
+        while self.iteration < cfg.iterations:
+            self.iteration += 1
+            start = time.perf_counter()
+            rng = np.random.default_rng([cfg.seed, 2, self.iteration])
+            gen = torch.Generator().manual_seed(
+                int(np.random.SeedSequence([cfg.seed, 3, self.iteration]).generate_state(1)[0]))
+            rollout = collect(self.task.env, self.ac.policy, cfg.steps_per_iteration, rng, self.task.inputs)
+            imitator = {"s": as_tensor(self.task.states_from_inputs(rollout.obs)),
+                        "a": as_tensor(rollout.actions),
+                        "s_next": as_tensor(self.task.states_from_inputs(rollout.next_obs)),
+                        "done": as_tensor(rollout.terminated), "log_pi": as_tensor(rollout.log_probs)}
+            disc_loss = self.update_discriminator(imitator, gen)
+            rewards = self.disc.reward(**imitator).numpy().astype(np.float32)
+            batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo)
+            stats = ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
+                               update_policy=self.iteration > cfg.value_warmup)
+            self.env_steps += cfg.steps_per_iteration
+            metrics = {"env_steps": self.env_steps, "disc_loss": disc_loss, "reward_mean": float(rewards.mean()),
+                       "env_reward_per_step": float(rollout.rewards.mean()),
+                       "iteration_seconds": time.perf_counter() - start, **stats}
+            if self.iteration % cfg.eval_every == 0 or self.iteration == cfg.iterations:
+                metrics.update({f"eval/{k}": v for k, v in self.evaluate().items()})
+            self.run.log(self.iteration, **metrics)
+            if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
+                self.save()
+            bar.update(1)
+        bar.close()
+        return self.run.metrics()[-1]
+
+    def update_discriminator(self, imitator: dict[str, torch.Tensor], gen: torch.Generator) -> float:
+        """Logistic loss, expert = 1, imitator = 0, plus a gradient penalty at the expert's states."""
+        total = 0.0
+        n_e, n_i = len(self.expert["s"]), len(imitator["s"])
+        for _ in range(self.cfg.disc_steps):
+            ie = torch.randint(n_e, (self.cfg.disc_batch,), generator=gen)
+            ii = torch.randint(n_i, (self.cfg.disc_batch,), generator=gen)
+            exp = {k: v[ie] for k, v in self.expert.items()}
+            imi = {k: v[ii] for k, v in imitator.items()}
+            exp["s"] = exp["s"].clone().requires_grad_(self.cfg.grad_penalty > 0)
+            with torch.no_grad():  # AIRL needs log pi(a|s) of the expert's actions under the current policy
+                exp["log_pi"] = self._log_pi(exp["s"].detach(), exp["a"]) if self.cfg.method == "airl" \
+                    else torch.zeros(len(ie))
+            le, li = self.disc.logits(**exp), self.disc.logits(**imi)
+            loss = F.binary_cross_entropy_with_logits(le, torch.ones_like(le)) + \
+                F.binary_cross_entropy_with_logits(li, torch.zeros_like(li))
+            if self.cfg.grad_penalty > 0:
+                grad, = torch.autograd.grad(le.sum(), exp["s"], create_graph=True)
+                loss = loss + self.cfg.grad_penalty * grad.pow(2).sum(-1).mean()
+            self.disc_optimizer.zero_grad()
+            loss.backward()
+            self.disc_optimizer.step()
+            total += float(loss.detach())
+        return total / max(self.cfg.disc_steps, 1)
+
+    def _log_pi(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """log pi(a|s); on a Gymnasium task the body state is the policy's input."""
+        mean, log_std = self.ac.policy(states)
+        return gaussian_log_prob(actions, mean, log_std)
+
+    def evaluate(self) -> dict[str, Any]:
+        return self.task.evaluate(self.ac.policy.frozen_act(), self.cfg.eval_episodes)
+
+    def save(self) -> Path:
+        return self.run.save_checkpoint({
+            "policy": policy_entry(self.ac.policy), "actor_critic": self.ac.state_dict(),
+            "optimizer": self.optimizer.state_dict(), "discriminator": self.disc.state_dict(),
+            "disc_optimizer": self.disc_optimizer.state_dict(), "iteration": self.iteration,
+            "env_steps": self.env_steps}, step=self.iteration)
+
+    def load(self) -> bool:
+        state = self.run.load_checkpoint()
+        if state is None:
+            return False
+        self.ac.load_state_dict(state["actor_critic"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.disc.load_state_dict(state["discriminator"])
+        self.disc_optimizer.load_state_dict(state["disc_optimizer"])
+        self.iteration, self.env_steps = state["iteration"], state["env_steps"]
+        self.run.truncate_metrics(self.iteration)
+        return True
+
+
+def train_adversarial(config: AdversarialConfig | None, run_dir: str | Path, resume: bool = False,
+                      progress: bool = True) -> dict[str, Any]:
+    """GAIL or AIRL into `run_dir` (resuming it, with the config saved there, if asked); returns the last logged
+    metrics."""
+    if resume:
+        run = Run(run_dir, resume=True)
+        config = AdversarialConfig.from_dict(run.config)
+    else:
+        run = Run(run_dir, config.to_dict())
+    trainer = AdversarialTrainer(config, run)
+    try:
+        return trainer.train(resume=resume, progress=progress)
+    finally:
+        run.close()
+        trainer.task.close()
