@@ -93,3 +93,25 @@ def test_gail_discriminator_rewards_expert_like_pairs_more():
         loss.backward()
         opt.step()
     assert disc.reward(expert_s, expert_a, expert_s, z, z).mean() > disc.reward(other_s, other_a, other_s, z, z).mean() + 1.0
+
+
+def test_expert_train_then_demos_from_it(cli, tmp_path):
+    """`xmorph expert train` (SB3, a tiny budget) writes expert.zip and its measured return; `xmorph demos
+    --expert-policy` records its episodes on Swimmer-v5 as a flat Minari dataset that SAIL and GAIL read."""
+    import json
+
+    from xmorph.demos import load_demos
+
+    code, out, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
+                         "--out", str(tmp_path / "expert"))
+    assert code == 0, err
+    info = json.loads((tmp_path / "expert" / "expert.json").read_text())
+    assert info["algorithm"] == "ppo" and info["task"] == "Swimmer-v5" and "mean_return" in info["evaluation"]
+    code, out, err = cli("demos", "--expert", "swimmer", "--expert-policy", str(tmp_path / "expert" / "expert.zip"),
+                         "-n", "2", "--out", str(tmp_path / "data"))
+    assert code == 0, err
+    demos = load_demos(tmp_path / "data", expert="swimmer", flat=True)
+    assert len(demos) == 2 and demos[0].states.shape[1] == 8
+    code, out, err = cli("expert", "evaluate", str(tmp_path / "expert" / "expert.zip"), "--morphology",
+                         "light_swimmer", "--episodes", "1")
+    assert code == 0 and "mean_return" in out

@@ -70,7 +70,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian action noise (default: 0.1)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--dataset-id", default=None, help="Minari id (default: xmorph/<expert>-<maze>-v0)")
+    p.add_argument("--expert-policy", default=None, metavar="ZIP",
+                   help="a trained expert (`xmorph expert train`) on the standard task of --expert's body, "
+                        "instead of the scripted maze expert; --maze is then ignored")
     p.set_defaults(func=cmd_demos)
+
+    p = sub.add_parser("expert", help="an expert for a body's standard Gymnasium task (Stable-Baselines3)")
+    s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
+    t = s.add_parser("train", help="train it and write expert.zip and expert.json (its measured return)")
+    t.add_argument("--morphology", required=True, help="the body, whose morphology names its task (e.g. ant)")
+    t.add_argument("--algo", choices=["sac", "ppo"], default="sac")
+    t.add_argument("--steps", type=int, default=1_000_000)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--out", default=None, help="folder (default: experts/<morphology>)")
+    t.add_argument("--threads", type=int, default=None)
+    e = s.add_parser("evaluate", help="return of an expert on a body's standard task")
+    e.add_argument("path", help="expert.zip")
+    e.add_argument("--morphology", required=True)
+    e.add_argument("--episodes", type=int, default=20)
+    p.set_defaults(func=cmd_expert)
 
     p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
     s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
@@ -207,6 +225,8 @@ def _final_line(metrics: dict[str, Any]) -> str:
 
 
 def cmd_demos(args: argparse.Namespace) -> int:
+    import numpy as np
+
     import xmorph
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts import make_expert
@@ -215,15 +235,24 @@ def cmd_demos(args: argparse.Namespace) -> int:
         from xmorph.errors import XmorphError
 
         raise XmorphError("-n must be at least 1")
-    env = xmorph.make_maze_env(args.expert, args.maze)
-    expert = make_expert(args.expert, env, noise=args.noise, seed=args.seed)
-    demos = collect_demonstrations(env, expert, args.episodes, seed=args.seed)
-    dataset_id = args.dataset_id or f"xmorph/{args.expert}-{args.maze}-v0"
+    if args.expert_policy:
+        from xmorph.experts.trained import load_expert_policy
+
+        env = xmorph.make_task_env(args.expert)
+        expert = load_expert_policy(args.expert_policy)
+        demos = collect_demonstrations(env, expert, args.episodes, seed=args.seed, only_successful=False)
+        where, what = env.spec.id, f"trained expert {args.expert_policy}"
+    else:
+        env = xmorph.make_maze_env(args.expert, args.maze)
+        expert = make_expert(args.expert, env, noise=args.noise, seed=args.seed)
+        demos = collect_demonstrations(env, expert, args.episodes, seed=args.seed)
+        where, what = args.maze, f"scripted {args.expert} demonstrations, action noise {args.noise}"
+    dataset_id = args.dataset_id or f"xmorph/{args.expert}-{where.replace('-', '').lower()}-v0"
     folder = save_minari(demos, dataset_id, env, args.out,
-                         description=f"{args.episodes} scripted {args.expert} demonstrations in {args.maze}, "
-                                     f"action noise {args.noise}, seeds from {args.seed}")
+                         description=f"{args.episodes} episodes in {where}: {what}, seeds from {args.seed}")
     lengths = [len(d) for d in demos]
-    stats = {"dataset_id": dataset_id, "path": str(folder), "expert": args.expert, "maze": args.maze,
+    stats = {"dataset_id": dataset_id, "path": str(folder), "expert": args.expert, "task": where,
+             "expert_policy": args.expert_policy, "mean_return": float(np.mean([d.rewards.sum() for d in demos])),
              "episodes": len(demos), "noise": args.noise, "seed": args.seed,
              "mean_length": sum(lengths) / len(lengths), "steps": sum(lengths)}
     (folder / "xmorph_demos.yaml").write_text(yaml.safe_dump(stats, sort_keys=False))
@@ -272,6 +301,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")
+    return 0
+
+
+def cmd_expert(args: argparse.Namespace) -> int:
+    import xmorph
+    from xmorph.experts.trained import evaluate_expert, train_expert
+
+    xmorph.get_morphology(args.morphology)
+    if args.action == "train":
+        info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads)
+        print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
+        print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
+        return 0
+    print(yaml.safe_dump(evaluate_expert(args.path, args.morphology, args.episodes), sort_keys=False).rstrip())
     return 0
 
 
