@@ -90,6 +90,29 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--episodes", type=int, default=20)
     p.set_defaults(func=cmd_expert)
 
+    p = sub.add_parser("suite", help="a suite of runs as Ray tasks (local, or a cluster with --address)")
+    s = p.add_subparsers(dest="suite", required=True, metavar="SUITE")
+    m = s.add_parser("mismatch", help="heavy/light/disabled ant and swimmer: SAIL, BC, GAIL, BC+GAIL, AIRL")
+    m.add_argument("--out", default="runs/suite-mismatch", help="suite folder (rerun to resume)")
+    m.add_argument("--experts-dir", default="experts", help="holds <body>/expert.zip (xmorph expert train)")
+    m.add_argument("--imitators", nargs="+", default=None, help="default: all six")
+    m.add_argument("--methods", nargs="+", default=None, help="default: sail bc gail bc_gail airl")
+    m.add_argument("--seeds", type=int, nargs="+", default=[0])
+    m.add_argument("--steps", type=int, default=300_000, help="env steps per cell (default: 300k)")
+    m.add_argument("--steps-per-iteration", type=int, default=2048)
+    m.add_argument("--num-demos", type=int, default=20)
+    m.add_argument("--eval-episodes", type=int, default=20)
+    m.add_argument("--address", default=None, help="a Ray cluster (default: a local Ray instance)")
+    m.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="a config field for every cell, e.g. --set kl_coef=0.5 (repeatable; values are YAML)")
+    p.set_defaults(func=cmd_suite)
+
+    p = sub.add_parser("sweep", help="every combination of a YAML grid, as Ray tasks")
+    p.add_argument("config", help="YAML: method, base (config fields), grid (field: [values]), seeds")
+    p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<config name>; rerun to resume)")
+    p.add_argument("--address", default=None)
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
     s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     t = s.add_parser("train", help="train it by PPO in the open arena")
@@ -301,6 +324,39 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")
+    return 0
+
+
+def cmd_suite(args: argparse.Namespace) -> int:
+    from xmorph.suite import run_mismatch_suite
+
+    from xmorph.errors import XmorphError
+
+    overrides = {}
+    for item in args.set:
+        if "=" not in item:
+            raise XmorphError(f"--set {item}: expected FIELD=VALUE")
+        key, value = item.split("=", 1)
+        overrides[key] = yaml.safe_load(value)
+    table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
+                               args.steps_per_iteration, args.num_demos, args.eval_episodes, args.address,
+                               overrides)
+    print((Path(args.out) / "mismatch.md").read_text().rstrip())
+    print(f"wrote {Path(args.out) / 'mismatch.md'} and mismatch.json ({len(table['rows'])} rows)")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from xmorph.registry import read_yaml
+    from xmorph.suite import run_cells, sweep_cells
+
+    spec = read_yaml(Path(args.config))
+    out = Path(args.out or Path(RUNS_DIR) / f"sweep-{Path(args.config).stem}")
+    results = run_cells(sweep_cells(spec), out, address=args.address)
+    (out / "sweep.json").write_text(__import__("json").dumps(results, indent=2) + "\n")
+    for r in results:
+        print(r["name"], yaml.safe_dump(r["evaluation"], default_flow_style=True).strip())
+    print(f"wrote {out / 'sweep.json'}")
     return 0
 
 

@@ -1,0 +1,49 @@
+"""Suites and sweeps as Ray tasks, end to end at a tiny budget (a local Ray instance, two cells)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+
+def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
+    """A tiny swimmer expert, then SAIL and BC for the light swimmer as two Ray tasks: the table has both rows
+    with the expert's return and the paper's figure; run again, the finished cells are not retrained."""
+    code, _, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
+                       "--out", str(tmp_path / "experts" / "swimmer"))
+    assert code == 0, err
+    argv = ["suite", "mismatch", "--out", str(tmp_path / "suite"), "--experts-dir", str(tmp_path / "experts"),
+            "--imitators", "light_swimmer", "--methods", "sail", "bc", "--steps", "512",
+            "--steps-per-iteration", "256", "--num-demos", "2", "--eval-episodes", "1",
+            "--set", "explore_steps=256", "--set", "inverse_pretrain_updates=10", "--set", "pretrain_updates=10",
+            "--set", "predictor_epochs=2", "--set", "updates=50", "--set", "hidden=[16]", "--set", "eval_every=100",
+            "--set", "eval_episodes=1"]
+    code, out, err = cli(*argv)
+    assert code == 0, err
+    table = json.loads((tmp_path / "suite" / "mismatch.json").read_text())
+    rows = {r["method"]: r for r in table["rows"]}
+    assert set(rows) == {"sail", "bc"} and table["steps_per_cell"] == 512
+    assert all(np.isfinite(r["mean_return"]) and r["paper_sail_percent_of_expert"] == pytest.approx(102.9, abs=0.1)
+               for r in rows.values())
+    done = tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "result.json"
+    stamp = done.stat().st_mtime_ns
+    code, _, err = cli(*argv)
+    assert code == 0, err and done.stat().st_mtime_ns == stamp  # finished cells are kept, not rerun
+    assert (tmp_path / "suite" / "mismatch.md").read_text().count("light_swimmer") == 2
+
+
+def test_suite_without_an_expert_says_how_to_get_one(cli, tmp_path):
+    code, _, err = cli("suite", "mismatch", "--out", str(tmp_path / "s"), "--experts-dir", str(tmp_path),
+                       "--imitators", "heavy_ant", "--methods", "bc")
+    assert code == 2 and "xmorph expert train --morphology ant" in err
+
+
+def test_sweep_cells_cover_the_grid():
+    from xmorph.suite import sweep_cells
+
+    cells = sweep_cells({"base": {"expert": "point", "imitator": "point"}, "grid": {"beta": [0.01, 0.1],
+                         "sigma": [0.1, 0.2]}, "seeds": [0, 1]})
+    assert len(cells) == 8 and len({c.name for c in cells}) == 8
+    assert cells[0].config == {"expert": "point", "imitator": "point", "beta": 0.01, "sigma": 0.1, "seed": 0}

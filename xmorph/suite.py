@@ -1,0 +1,235 @@
+"""Sweeps of training runs ("cells") as Ray tasks: the dynamics-mismatch suite, and any user sweep.
+
+A cell is one (method, config) pair with its own run folder under the suite folder. A cell whose folder holds
+`result.json` is done and is not run again; a cell with a half-finished run resumes it; so a killed suite
+started again finishes only what is missing. Cells run as Ray tasks, one CPU each: a local Ray instance by
+default, or the cluster at `address` (``ray start --head`` on one machine, ``--address`` on the others), with no
+scheduling of our own. Each cell evaluates its final policy over `eval_episodes` episodes and records the mean
+and spread of the return (the standard tasks) or the success rate (mazes).
+
+The mismatch suite (the paper's appendix, Tables 4-5): every imitator in `MISMATCH` against the expert of its
+standard body, with SAIL, BC, GAIL, BC-initialised GAIL and AIRL on the same demonstrations (recorded once per
+expert from `experts/<body>/expert.zip`, see `xmorph expert train`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xmorph.errors import XmorphError
+
+MISMATCH = {"disabled_ant": "ant", "heavy_ant": "ant", "light_ant": "ant",
+            "disabled_swimmer": "swimmer", "heavy_swimmer": "swimmer", "light_swimmer": "swimmer"}
+#: The paper's SAIL returns and expert returns (appendix Tables 4-5).
+PAPER = {"disabled_ant": (3305.71, 6190.90), "heavy_ant": (5608.47, 6190.90), "light_ant": (4335.46, 6190.90),
+         "disabled_swimmer": (287.71, 332.88), "heavy_swimmer": (286.4, 332.88),
+         "light_swimmer": (342.61, 332.88)}
+METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
+
+
+@dataclass
+class Cell:
+    name: str
+    """Its run folder under the suite folder."""
+    method: str
+    config: dict[str, Any] = field(default_factory=dict)
+    """Fields of the method's config (`SAILConfig`, `AdversarialConfig`; for BC: expert, imitator, maze, demos,
+    seed, updates)."""
+    eval_episodes: int = 20
+
+
+def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
+    """Train and evaluate one cell into root/<name>/ (or return its result.json if it is done)."""
+    import torch
+
+    torch.set_num_threads(1)  # one CPU per cell: torch's spinning threads would fight the other cells
+    run_dir = Path(root) / cell.name
+    done = run_dir / "result.json"
+    if done.is_file():
+        return json.loads(done.read_text())
+    if cell.method not in METHODS:
+        raise XmorphError(f"unknown method {cell.method!r}; known: {', '.join(METHODS)}")
+    resume = (run_dir / "config.yaml").is_file()
+    if cell.method == "sail":
+        from xmorph.sail.trainer import SAILConfig, train
+
+        cfg = SAILConfig.from_dict({**cell.config, "torch_threads": 1})
+        train(cfg, run_dir, resume=resume, progress=False)
+        policy, task_args = _final_policy(run_dir), (cfg.imitator, cfg.maze)
+    elif cell.method == "bc":
+        policy, task_args = _behavioural_cloning(cell.config, run_dir), (cell.config["imitator"],
+                                                                         cell.config.get("maze"))
+    else:
+        from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+
+        method = {"gail": ("gail", False), "bc_gail": ("gail", True), "airl": ("airl", False)}[cell.method]
+        cfg = AdversarialConfig.from_dict({**cell.config, "method": method[0], "bc_init": method[1],
+                                           "torch_threads": 1})
+        train_adversarial(cfg, run_dir, resume=resume, progress=False)
+        policy, task_args = _final_policy(run_dir), (cfg.imitator, cfg.maze)
+    from xmorph.tasks import make_task
+
+    task = make_task(*task_args)
+    try:
+        evaluation = task.evaluate(policy, cell.eval_episodes)
+    finally:
+        task.close()
+    result = {"name": cell.name, "method": cell.method, "config": cell.config, "evaluation": evaluation}
+    run_dir.mkdir(parents=True, exist_ok=True)
+    tmp = done.with_suffix(".tmp")
+    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    os.replace(tmp, done)
+    return result
+
+
+def _final_policy(run_dir: Path):
+    from xmorph.policy import load_policy
+
+    return load_policy(run_dir)
+
+
+def _behavioural_cloning(config: dict[str, Any], run_dir: Path):
+    from xmorph.baselines.bc import BCConfig, behavioural_cloning
+    from xmorph.policy import save_policy
+    from xmorph.sail.ppo import ActorCritic
+    from xmorph.tasks import expert_demonstrations, make_task
+
+    task = make_task(config["imitator"], config.get("maze"))
+    demos = expert_demonstrations(config["expert"], config["imitator"], config.get("maze"), config.get("demos"),
+                                  config.get("num_demos", 50), config.get("demo_noise", 0.1), config.get("seed", 0))
+    ac = ActorCritic(task.obs_dim, task.act_dim, hidden=tuple(config.get("hidden", (256, 256, 256))),
+                     cell_size=task.cell_size, goal_input=task.goal_input)
+    behavioural_cloning(demos, ac, BCConfig(updates=config.get("updates", 5000), seed=config.get("seed", 0)))
+    task.close()
+    save_policy(ac.policy, run_dir / "checkpoints" / "latest.pt")
+    return ac.policy.frozen_act()
+
+
+def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
+              num_cpus: int | None = None) -> list[dict[str, Any]]:
+    """Every cell as a Ray task (one CPU each) on a local Ray instance or the cluster at `address`."""
+    import ray
+
+    Path(root).mkdir(parents=True, exist_ok=True)
+    started = not ray.is_initialized()
+    if started:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1)(run_cell)
+        futures = [task.remote(cell, str(Path(root).resolve())) for cell in cells]
+        results = []
+        for cell, future in zip(cells, futures):
+            results.append(ray.get(future))
+            print(f"done: {cell.name}", flush=True)
+        return results
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# ---- the dynamics-mismatch suite -------------------------------------------------------------------------------
+def mismatch_cells(demos: dict[str, str], imitators: list[str], methods: list[str], seeds: list[int],
+                   steps: int, steps_per_iteration: int = 2048, eval_episodes: int = 20,
+                   overrides: dict[str, Any] | None = None) -> list[Cell]:
+    """Cells for every (imitator, method, seed); `demos[expert]` is the expert's Minari dataset; `overrides`
+    are config fields set in every cell (a field a method does not have is ignored by it)."""
+    iterations = max(1, steps // steps_per_iteration)
+    cells = []
+    for imitator, method, seed in itertools.product(imitators, methods, seeds):
+        if imitator not in MISMATCH:
+            raise XmorphError(f"{imitator!r} is not a mismatch body; known: {', '.join(MISMATCH)}")
+        expert = MISMATCH[imitator]
+        base = {"expert": expert, "imitator": imitator, "maze": None, "demos": demos[expert], "seed": seed}
+        if method != "bc":
+            base.update(iterations=iterations, steps_per_iteration=steps_per_iteration)
+        base.update(overrides or {})
+        cells.append(Cell(f"{imitator}-{method}-s{seed}", method, base, eval_episodes))
+    return cells
+
+
+def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, float]) -> tuple[str, dict]:
+    """Markdown and JSON: mean +- std over seeds of each cell's mean return, percent of the expert, the paper's."""
+    groups: dict[tuple[str, str], list[float]] = {}
+    for r in results:
+        key = (r["config"]["imitator"], r["method"])
+        groups.setdefault(key, []).append(r["evaluation"]["mean_return"])
+    rows = []
+    for (imitator, method), returns in sorted(groups.items()):
+        expert = expert_returns[MISMATCH[imitator]]
+        paper_sail, paper_expert = PAPER[imitator]
+        rows.append({"imitator": imitator, "method": method, "seeds": len(returns),
+                     "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+                     "expert_return": expert, "percent_of_expert": 100.0 * float(np.mean(returns)) / expert,
+                     "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert})
+    lines = ["| imitator | method | return (mean +- std over seeds) | % of expert | paper SAIL % |",
+             "| --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
+                     f"({r['seeds']}) | {r['percent_of_expert']:.0f}% | {r['paper_sail_percent_of_expert']:.0f}% |")
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
+def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imitators: list[str] | None = None,
+                       methods: list[str] | None = None, seeds: list[int] | None = None, steps: int = 300_000,
+                       steps_per_iteration: int = 2048, num_demos: int = 20, eval_episodes: int = 20,
+                       address: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Record each expert's demonstrations once, run every cell on Ray, write mismatch.md and mismatch.json."""
+    from xmorph.demos import collect_demonstrations, save_minari
+    from xmorph.experts.trained import load_expert_policy
+    from xmorph.registration import make_task_env
+
+    out = Path(out)
+    imitators = imitators or list(MISMATCH)
+    methods, seeds = methods or list(METHODS), seeds or [0]
+    demos, expert_returns = {}, {}
+    for expert in sorted({MISMATCH[i] for i in imitators}):
+        zip_path = Path(experts_dir) / expert / "expert.zip"
+        if not zip_path.is_file():
+            raise XmorphError(f"no {expert} expert at {zip_path}: train one with `xmorph expert train "
+                              f"--morphology {expert}` (or pass --experts-dir)")
+        expert_returns[expert] = json.loads((zip_path.parent / "expert.json").read_text())["evaluation"]["mean_return"]
+        dataset_id = f"xmorph/{expert}-expert-v0"
+        folder = out / "demos" / dataset_id
+        if not (folder / "data" / "metadata.json").is_file():  # recorded once, reused by every cell and rerun
+            env = make_task_env(expert)
+            trajectories = collect_demonstrations(env, load_expert_policy(zip_path), num_demos, seed=0,
+                                                  only_successful=False, progress=False)
+            folder = save_minari(trajectories, dataset_id, env, out / "demos",
+                                 description=f"{num_demos} episodes of {zip_path}")
+            env.close()
+        demos[expert] = str(folder)
+    cells = mismatch_cells(demos, imitators, methods, seeds, steps, steps_per_iteration, eval_episodes, overrides)
+    results = run_cells(cells, out / "cells", address=address)
+    markdown, table = mismatch_table(results, expert_returns)
+    table.update(steps_per_cell=steps, seeds=seeds, num_demos=num_demos, eval_episodes=eval_episodes,
+                 overrides=overrides or {})
+    (out / "mismatch.md").write_text(markdown)
+    (out / "mismatch.json").write_text(json.dumps(table, indent=2) + "\n")
+    return table
+
+
+# ---- user sweeps -----------------------------------------------------------------------------------------------
+def sweep_cells(spec: dict[str, Any]) -> list[Cell]:
+    """Cells from a sweep YAML: ``method`` (default sail), ``base`` (config fields), ``grid`` (field -> list of
+    values, every combination), ``seeds`` (list), ``eval_episodes``."""
+    method = spec.get("method", "sail")
+    base, grid = dict(spec.get("base", {})), dict(spec.get("grid", {}))
+    seeds = spec.get("seeds", [0])
+    cells = []
+    for values in itertools.product(*grid.values()) if grid else [()]:
+        combo = dict(zip(grid, values))
+        for seed in seeds:
+            label = "-".join(f"{k}={v}" for k, v in combo.items()) or method
+            cells.append(Cell(f"{label}-s{seed}", method, {**base, **combo, "seed": seed},
+                              spec.get("eval_episodes", 20)))
+    return cells
