@@ -35,7 +35,7 @@ def main() -> None:
     controller_steps = sail[0]["controller_env_steps"] if sail else None
     rows = [
         _row("SAIL point -> ant (final)", sail, lambda r: r["final"]["success_rate"], lambda r: r["sail_env_steps"],
-             f"plus {controller_steps} controller pre-training steps (once per body) and 20,000 exploration steps"),
+             f"plus {controller_steps:,} controller pre-training steps (once per body) and 20,000 exploration steps"),
         _row("(b) controller following f's subgoals, no RL (SAIL's init)", sail,
              lambda r: r["init"]["success_rate"], lambda r: 0, "the SubgoalPolicy before SAIL's iterations"),
         _row("(b) same, evaluated by the baseline script", _load("antmaze_baseline_subgoals_s*.json"),

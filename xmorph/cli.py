@@ -50,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--lookahead", type=int, default=None, help="predict k steps ahead (default: 1)")
     g.add_argument("--no-wasserstein", action="store_true", help="no Wasserstein reward")
     g.add_argument("--no-kl", action="store_true", help="no KL prior in the PPO objective")
+    g.add_argument("--policy", choices=["auto", "mlp", "subgoal"], default=None,
+                   help="the policy: the paper's MLP pre-trained onto the prior, or (across bodies, the default) "
+                        "the controller steered at the subgoals")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="success rate of a run, a checkpoint or a scripted policy")
@@ -198,7 +201,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             controller = _train_missing_controller(args)
         print(f"using the {args.imitator} controller {controller}")
     overrides = {"predictor": args.predictor, "beta": args.beta, "sigma": args.sigma, "kl_coef": args.kl_coef,
-                 "lookahead": args.lookahead, "iterations": args.iterations}
+                 "lookahead": args.lookahead, "iterations": args.iterations, "policy": args.policy}
     config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
                         num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
                         use_kl=not args.no_kl, torch_threads=args.threads, controller=controller,
@@ -320,7 +323,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out.log(0, **{f"eval/{k}": v for k, v in result.to_dict().items()
                   if isinstance(v, (int, float)) and v is not None})
     picture = plot_trajectories(xmorph.get_maze(maze), result.trajectories, out.path / "trajectories.png",
-                                title=f"{args.policy} ({morphology}) in {maze}: success {result.success_rate:.2f}")
+                                title=f"{Path(args.policy).name} ({morphology}) in {maze}: "
+                                      f"success {result.success_rate:.2f}")
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")
