@@ -103,10 +103,11 @@ def test_expert_train_then_demos_from_it(cli, tmp_path):
     from xmorph.demos import load_demos
 
     code, out, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
-                         "--out", str(tmp_path / "expert"))
+                         "--out", str(tmp_path / "expert"), "--hyper", "gamma=0.999", "--hyper", "n_steps=128")
     assert code == 0, err
     info = json.loads((tmp_path / "expert" / "expert.json").read_text())
     assert info["algorithm"] == "ppo" and info["task"] == "Swimmer-v5" and "mean_return" in info["evaluation"]
+    assert info["algorithm_kwargs"] == {"gamma": 0.999, "n_steps": 128} and "--hyper gamma=0.999" in info["made_by"]
     code, out, err = cli("demos", "--expert", "swimmer", "--expert-policy", str(tmp_path / "expert" / "expert.zip"),
                          "-n", "2", "--out", str(tmp_path / "data"))
     assert code == 0, err

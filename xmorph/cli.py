@@ -87,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", default=None, help="folder (default: experts/<morphology>)")
     t.add_argument("--threads", type=int, default=None)
+    t.add_argument("--hyper", action="append", default=[], metavar="NAME=VALUE",
+                   help="a keyword of the SB3 algorithm, e.g. --hyper gamma=0.9999 (repeatable; values are YAML)")
     e = s.add_parser("evaluate", help="return of an expert on a body's standard task")
     e.add_argument("path", help="expert.zip")
     e.add_argument("--morphology", required=True)
@@ -334,20 +336,26 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 def cmd_suite(args: argparse.Namespace) -> int:
     from xmorph.suite import run_mismatch_suite
 
-    from xmorph.errors import XmorphError
-
-    overrides = {}
-    for item in args.set:
-        if "=" not in item:
-            raise XmorphError(f"--set {item}: expected FIELD=VALUE")
-        key, value = item.split("=", 1)
-        overrides[key] = yaml.safe_load(value)
+    overrides = _key_values(args.set, "--set")
     table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
                                args.steps_per_iteration, args.num_demos, args.eval_episodes, args.address,
                                overrides)
     print((Path(args.out) / "mismatch.md").read_text().rstrip())
     print(f"wrote {Path(args.out) / 'mismatch.md'} and mismatch.json ({len(table['rows'])} rows)")
     return 0
+
+
+def _key_values(items: list[str], flag: str) -> dict[str, Any]:
+    """NAME=VALUE strings as a mapping, the values parsed as YAML (numbers, lists, booleans)."""
+    from xmorph.errors import XmorphError
+
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise XmorphError(f"{flag} {item}: expected NAME=VALUE")
+        key, value = item.split("=", 1)
+        out[key] = yaml.safe_load(value)
+    return out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -370,7 +378,8 @@ def cmd_expert(args: argparse.Namespace) -> int:
 
     xmorph.get_morphology(args.morphology)
     if args.action == "train":
-        info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads)
+        info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
+                            **_key_values(args.hyper, "--hyper"))
         print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
         print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
         return 0

@@ -51,7 +51,8 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     score = _evaluate(lambda obs: model.predict(np.asarray(obs), deterministic=True)[0], body, episodes)
     info = {"body": body, "task": env.spec.id, "algorithm": algorithm, "steps": steps, "seed": seed,
             "algorithm_kwargs": algorithm_kwargs, "train_seconds": seconds, "evaluation": score,
-            "made_by": f"xmorph expert train --morphology {body} --algo {algorithm} --steps {steps} --seed {seed}"}
+            "made_by": f"xmorph expert train --morphology {body} --algo {algorithm} --steps {steps} --seed {seed}"
+                       + "".join(f" --hyper {k}={v}" for k, v in algorithm_kwargs.items())}
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
     env.close()
     return info
