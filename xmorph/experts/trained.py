@@ -43,7 +43,7 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     cls = _algorithm(algorithm)
     model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **algorithm_kwargs)
     start = time.perf_counter()
-    model.learn(total_timesteps=steps, progress_bar=False)
+    model.learn(total_timesteps=steps, progress_bar=False, callback=_progress(steps, f"{algorithm} {body}"))
     seconds = time.perf_counter() - start
     out = Path(out or Path("experts") / body)
     out.mkdir(parents=True, exist_ok=True)
@@ -56,6 +56,25 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
     env.close()
     return info
+
+
+def _progress(steps: int, label: str):
+    """A tqdm bar over env steps (SB3's own bar needs `rich`, which xmorph does not depend on)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm.auto import tqdm
+
+    class Progress(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=steps, desc=label, unit="step", mininterval=2.0)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return Progress()
 
 
 def load_expert_policy(path: str | Path):
