@@ -27,7 +27,7 @@ from tqdm.auto import tqdm
 from xmorph.policy import GaussianMLPPolicy, load_policy_module, policy_entry, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict
+from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
 from xmorph.sail.rollout import collect, reinforce_on_env_reward
 
 
@@ -86,7 +86,7 @@ class SubgoalTask(gym.Wrapper):
 
 
 @dataclass
-class ControllerConfig:
+class ControllerConfig(RunConfig):
     morphology: str = "ant"
     maze: str = "arena"
     steps: int = 2_000_000
@@ -115,12 +115,6 @@ class ControllerConfig:
     checkpoint_every: int = 10
     torch_threads: int | None = None
 
-    def to_dict(self) -> dict[str, Any]:
-        return config_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> ControllerConfig:
-        return config_from_dict(cls, d)
 
 
 def make_task(cfg: ControllerConfig) -> SubgoalTask:

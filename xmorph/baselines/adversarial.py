@@ -33,7 +33,7 @@ from xmorph.errors import XmorphError
 from xmorph.policy import policy_entry
 from xmorph.runs import Run
 from xmorph.sail.nets import Normalizer, as_tensor, mlp
-from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict, gaussian_log_prob, ppo_update
+from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update
 from xmorph.sail.rollout import collect, ppo_batch
 from xmorph.tasks import expert_demonstrations, make_task
 
@@ -41,7 +41,7 @@ METHODS = ("gail", "airl")
 
 
 @dataclass
-class AdversarialConfig:
+class AdversarialConfig(RunConfig):
     method: str = "gail"
     expert: str = "point"
     imitator: str = "point"
@@ -70,12 +70,6 @@ class AdversarialConfig:
     checkpoint_every: int = 10
     torch_threads: int | None = None
 
-    def to_dict(self) -> dict[str, Any]:
-        return config_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> AdversarialConfig:
-        return config_from_dict(cls, d)
 
 
 class Discriminator(nn.Module):

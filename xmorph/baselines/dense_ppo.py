@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import torch
@@ -21,12 +20,12 @@ from xmorph.evaluate import evaluate_policy
 from xmorph.policy import flatten_goal_obs, policy_entry
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict
+from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
 from xmorph.sail.rollout import collect, reinforce_on_env_reward
 
 
 @dataclass
-class DensePPOConfig:
+class DensePPOConfig(RunConfig):
     morphology: str = "ant"
     maze: str = "umaze"
     steps: int = 1_000_000
@@ -41,12 +40,6 @@ class DensePPOConfig:
     checkpoint_every: int = 25
     torch_threads: int | None = None
 
-    def to_dict(self) -> dict[str, Any]:
-        return config_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> DensePPOConfig:
-        return config_from_dict(cls, d)
 
 
 def train_dense_ppo(cfg: DensePPOConfig, run_dir: str | Path, resume: bool = False, progress: bool = True) -> dict:

@@ -80,6 +80,17 @@ def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
     return cls(**kwargs)
 
 
+class RunConfig:
+    """`to_dict`/`from_dict` for the run config dataclasses (SAIL, controller, baselines)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return config_to_dict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]):
+        return config_from_dict(cls, d)
+
+
 class ActorCritic(nn.Module):
     """The policy (a `GaussianMLPPolicy`, or any policy module with the same interface such as
     `SubgoalPolicy`; saved and evaluated on its own) and a value network on the policy's normalised inputs."""

@@ -34,7 +34,7 @@ from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, PPOConfig, config_from_dict, config_to_dict, ppo_update
+from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, ppo_update
 from xmorph.sail.rollout import Rollout, collect, ppo_batch
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
@@ -44,7 +44,7 @@ from xmorph.tasks import expert_demonstrations, make_task
 
 
 @dataclass
-class SAILConfig:
+class SAILConfig(RunConfig):
     """Every knob of a SAIL run. The resolved config is written to the run folder."""
 
     expert: str = "point"
@@ -158,12 +158,6 @@ class SAILConfig:
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
                                    goal_conditioned=goal_conditioned, policy=policy)
 
-    def to_dict(self) -> dict[str, Any]:
-        return config_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> SAILConfig:
-        return config_from_dict(cls, d)
 
 
 class SAILTrainer:
