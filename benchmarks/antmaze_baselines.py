@@ -28,7 +28,7 @@ from xmorph.evaluate import evaluate_policy
 from xmorph.goal_controller import load_controller
 from xmorph.policy import policy_from_entry
 from xmorph.runs import Run
-from xmorph.sail.trainer import SAILConfig, SAILTrainer
+from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
 
 
 def main() -> None:
@@ -50,7 +50,7 @@ def main() -> None:
         policy, name, train_steps = load_controller(controller).frozen_act(), "antmaze_baseline_straight", 0
     elif args.baseline == "subgoals":
         cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=args.seed, controller=controller,
-                         subgoal_cells=0.5)
+                         **CROSS_BODY_SUBGOALS)
         with tempfile.TemporaryDirectory() as tmp:
             trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
             trainer.pretrain_state_predictor()

@@ -23,7 +23,7 @@ from benchmarks.common import RESULTS, record_start, write_result
 from xmorph.cli import _shipped_controller
 from xmorph.evaluate import evaluate_policy
 from xmorph.policy import load_policy, policy_from_entry, save_policy
-from xmorph.sail.trainer import SAILConfig, train
+from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
 
 
 def main() -> None:
@@ -38,7 +38,7 @@ def main() -> None:
     record_start()
     run_dir = Path("runs") / f"sail-point-ant-s{args.seed}"
     config = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, seed=args.seed,
-                        controller=_shipped_controller("ant"), subgoal_cells=0.5, torch_threads=args.threads)
+                        controller=_shipped_controller("ant"), **CROSS_BODY_SUBGOALS, torch_threads=args.threads)
     start = time.perf_counter()
     train(config, run_dir, resume=(run_dir / "config.yaml").is_file())
     wall = time.perf_counter() - start

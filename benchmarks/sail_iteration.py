@@ -27,7 +27,7 @@ from benchmarks.common import env_step_rate, record_start, write_result
 from xmorph.cli import _shipped_controller
 from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
-from xmorph.sail.trainer import SAILConfig, SAILTrainer
+from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
 
 
 def reward_labelling(steps: int = 2048, expert_states: int = 50 * 700, dim: int = 29) -> dict[str, float]:
@@ -77,7 +77,7 @@ def main() -> None:
                      explore_steps=2048, inverse_pretrain_updates=100, predictor_epochs=5, pretrain_updates=100,
                      eval_every=10**6, checkpoint_every=10**6, value_warmup=0, policy=args.policy,
                      controller=_shipped_controller("ant") if args.policy == "subgoal" else None,
-                     subgoal_cells=0.5 if args.policy == "subgoal" else None)
+                     **(CROSS_BODY_SUBGOALS if args.policy == "subgoal" else {}))
     trainer = SAILTrainer(cfg, Run(run_dir, cfg.resolved().to_dict(), tensorboard=False))
     rate = env_step_rate("ant", "umaze")
     trainer.train(progress=False)

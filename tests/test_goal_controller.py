@@ -50,3 +50,18 @@ def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
 
     info = json.loads((tmp_path / "shipped" / "controller.json").read_text())
     assert info["trained_env_steps"] == 1024 and "reach_accuracy" in info
+
+
+def test_aim_through_pushes_close_subgoals_out_and_leaves_far_ones():
+    """Subgoals closer than min_cells keep their direction at min_cells; farther ones (and min 0) are unchanged;
+    torch and numpy agree."""
+    import torch
+
+    from xmorph.policy import aim_through
+
+    relative = np.array([[0.1, 0.0], [0.0, -0.2], [0.6, 0.8], [0.0, 0.0]])
+    aimed = aim_through(relative, 0.5)
+    np.testing.assert_allclose(aimed[:3], [[0.5, 0.0], [0.0, -0.5], [0.6, 0.8]])
+    assert np.all(np.isfinite(aimed[3]))
+    np.testing.assert_allclose(aim_through(torch.as_tensor(relative), 0.5).numpy(), aimed)
+    np.testing.assert_array_equal(aim_through(relative, 0.0), relative)

@@ -142,9 +142,11 @@ def test_action_prior_is_inverse_of_prediction():
     assert torch.allclose(dist.stddev, torch.full((5, 2), 0.3))
 
 
-def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_path):
-    """SubgoalPolicy = controller copy steered at f(p, goal): its mean equals g(s, f(s, goal)) of the prior, its
-    numpy copy equals its torch forward, and policy_entry/policy_from_entry rebuild it exactly."""
+@pytest.mark.parametrize("min_subgoal_cells", [0.0, 0.5])
+def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_path, min_subgoal_cells):
+    """SubgoalPolicy = controller copy steered at f(p, goal): its mean equals g(s, f(s, goal)) of the prior (also
+    with close subgoals aimed through), its numpy copy equals its torch forward, and policy_entry/policy_from_entry
+    rebuild it exactly."""
     from xmorph.policy import GaussianMLPPolicy, policy_entry, policy_from_entry
     from xmorph.sail.inverse import GoalControllerInverse
     from xmorph.sail.prior import ActionPrior
@@ -160,9 +162,11 @@ def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_
     rng = np.random.default_rng(1)
     paths = [np.cumsum(rng.normal(0, 0.05, (40, 2)), axis=0) for _ in range(4)]
     f.fit(paths, epochs=3, contexts=[np.repeat(p[-1:], len(p), 0) for p in paths])
-    g = GoalControllerInverse(controller, body + 2, 3, cell, goal_in_observation=False)
+    g = GoalControllerInverse(controller, body + 2, 3, cell, goal_in_observation=False,
+                              min_subgoal_cells=min_subgoal_cells)
     prior = ActionPrior(f, g, StateSpace.goal(cell), sigma=0.2, low=None, high=None)
-    policy = SubgoalPolicy.from_parts(controller, f, obs_dim=body + 4, sigma=0.2)
+    policy = SubgoalPolicy.from_parts(controller, f, obs_dim=body + 4, sigma=0.2,
+                                      min_subgoal_cells=min_subgoal_cells)
 
     obs, pos, goal = rng.normal(size=(64, body)), rng.normal(size=(64, 2)), rng.normal(size=(64, 2))
     inputs = torch.as_tensor(np.concatenate([obs, pos, goal], axis=1), dtype=torch.float32)

@@ -8,7 +8,7 @@ import torch
 
 from xmorph.policy import flatten_goal_obs
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.trainer import SAILConfig, SAILTrainer, train
+from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer, train
 
 # A deliberately weak prior (5 demonstrations, a 2k-step exploration for g, no demonstration actions for g,
 # one-step prediction) so that the online phase has something to fix.
@@ -113,15 +113,15 @@ def test_cross_morphology_sail_with_a_goal_controller(tmp_path, maze):
 
 
 def test_cross_morphology_prior_moves_the_ant_towards_its_first_subgoal(tmp_path):
-    """The pre-trained prior (the shipped ant controller following the point-trained predictor's subgoals) closes
-    the distance to the first subgoal; random actions do not. Same start states, 40 steps each."""
+    """The pre-trained prior (the shipped ant controller following the point-trained predictor's subgoals) moves
+    the ant towards the first subgoal; random actions do not. Same start states, 40 steps each."""
     from xmorph.cli import _shipped_controller
     from xmorph.registration import make_maze_env
     from xmorph.runs import Run
     from xmorph.sail.trainer import SAILTrainer
 
     cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", num_demos=10, predictor_epochs=30,
-                     controller=_shipped_controller("ant"), subgoal_cells=0.5, seed=0)
+                     controller=_shipped_controller("ant"), **CROSS_BODY_SUBGOALS, seed=0)
     trainer = SAILTrainer(cfg, Run(tmp_path / "run", cfg.to_dict(), tensorboard=False))
     trainer.pretrain_state_predictor()
     prior = trainer.prior_policy()
@@ -135,17 +135,20 @@ def test_cross_morphology_prior_moves_the_ant_towards_its_first_subgoal(tmp_path
             obs, _ = env.reset(seed=100 + episode)
             x = as_tensor(flatten_goal_obs(obs, cell)[None])
             subgoal = trainer.prior.target(as_tensor(trainer._state(obs)[None]), trainer._goals(x))[0].numpy()
-            start = np.linalg.norm(obs["achieved_goal"] / cell - subgoal)
+            start = obs["achieved_goal"] / cell
+            direction = (subgoal - start) / np.linalg.norm(subgoal - start)
             for _ in range(40):
                 obs, _, terminated, truncated, _ = env.step(policy_of_subgoal(obs, subgoal))
                 if terminated or truncated:
                     break
-            gains.append(start - np.linalg.norm(obs["achieved_goal"] / cell - subgoal))
+            # progress along the way to the first subgoal: the prior re-predicts its subgoal every step and walks
+            # on through the first one (0.4 cells ahead), so the distance left to it says little after 40 steps
+            gains.append(float((obs["achieved_goal"] / cell - start) @ direction))
         return float(np.mean(gains))
 
     towards = closing(lambda obs, sub: prior(obs))  # g(s, f(s, goal)), re-predicting the subgoal every step
     random = closing(lambda obs, sub: rng.uniform(-1, 1, 8))
-    assert towards > random + 0.15, (towards, random)
+    assert towards > random + 0.25, (towards, random)  # measured: 0.44 cells against 0.04
 
 
 def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):

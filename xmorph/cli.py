@@ -185,7 +185,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     import xmorph
     from xmorph.errors import XmorphError
     from xmorph.runs import default_run_name
-    from xmorph.sail.trainer import SAILConfig, train
+    from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
 
     if args.resume:
         metrics = train(SAILConfig(), args.resume, resume=True)
@@ -207,8 +207,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
                         num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
                         use_kl=not args.no_kl, torch_threads=args.threads, controller=controller,
-                        # another body follows subgoals half a cell ahead of the expert, whatever its control rate
-                        subgoal_cells=0.5 if controller and args.lookahead is None else None,
+                        **(CROSS_BODY_SUBGOALS if controller and args.lookahead is None else {}),
                         **{k: v for k, v in overrides.items() if v is not None})
     run_dir = Path(args.runs_dir) / (args.name or default_run_name("sail", args.expert, args.imitator, args.maze))
     print(f"training {args.expert} -> {args.imitator} in {args.maze}; run folder {run_dir}")

@@ -19,6 +19,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from xmorph.policy import aim_through
 from xmorph.sail.nets import Normalizer, as_tensor
 from xmorph.sail.spaces import StateSpace
 
@@ -134,15 +135,16 @@ class GoalControllerInverse(_LearnsFromReplay):
     """
 
     def __init__(self, controller: nn.Module, state_dim: int, act_dim: int, cell_size: float,
-                 goal_in_observation: bool, capacity: int = 200_000, lr: float = 1e-4):
+                 goal_in_observation: bool, capacity: int = 200_000, lr: float = 1e-4, min_subgoal_cells: float = 0.0):
         super().__init__()
         self.controller = controller
         self.cell_size, self.goal_in_observation = cell_size, goal_in_observation
+        self.min_subgoal_cells = min_subgoal_cells
         self._setup_replay(state_dim, 2, act_dim, capacity, lr)
 
     def forward(self, s: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         observation = s if self.goal_in_observation else s[..., 2:]
-        relative = target - s[..., :2] / self.cell_size
+        relative = aim_through(target - s[..., :2] / self.cell_size, self.min_subgoal_cells)
         return self.controller(torch.cat([observation, relative], dim=-1))[0]
 
     def fit_normalizers(self, states: np.ndarray) -> None:

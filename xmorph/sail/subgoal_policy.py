@@ -1,9 +1,10 @@
 """The SAIL policy of a cross-morphology run: the imitator's controller, steered at the state predictor's subgoals.
 
-    pi(a | s) = N(c_theta(o, f(p, goal) - p), sigma^2)
+    pi(a | s) = N(c_theta(o, aim(f(p, goal) - p)), sigma^2)
 
 with o the body's observation, p its goal-space position, f the (frozen) state predictor trained on the expert's
-goal-space trajectories and c_theta a trainable copy of the body's goal-conditioned controller. At the start
+goal-space trajectories and c_theta a trainable copy of the body's goal-conditioned controller (`aim` pushes subgoals closer than
+`min_subgoal_cells` out to that distance, `xmorph.policy.aim_through`). At the start
 c_theta is the controller, so the policy *is* the action prior N(g(s, f(s)), sigma^2): the paper's pre-training
 of the policy onto the prior (Section 4.5) holds exactly instead of approximately, on every state rather than
 on the states that pre-training happened to visit. PPO with the KL prior then adapts the controller's gait to
@@ -23,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from xmorph.policy import GaussianMLPPolicy, flatten_goal_obs
+from xmorph.policy import GaussianMLPPolicy, aim_through, flatten_goal_obs
 from xmorph.sail.nets import Normalizer
 from xmorph.sail.vae import StatePredictor
 
@@ -33,10 +34,12 @@ class SubgoalPolicy(nn.Module):
     `GaussianMLPPolicy`), whose mean is a controller copy steered at f(position, goal)."""
 
     def __init__(self, obs_dim: int, act_dim: int, controller: dict[str, Any], predictor: dict[str, Any],
-                 cell_size: float, init_log_std: float = float(np.log(0.1))):
+                 cell_size: float, init_log_std: float = float(np.log(0.1)), min_subgoal_cells: float = 0.0):
         super().__init__()
         self.kwargs = {"obs_dim": obs_dim, "act_dim": act_dim, "controller": dict(controller),
-                       "predictor": dict(predictor), "cell_size": cell_size, "init_log_std": init_log_std}
+                       "predictor": dict(predictor), "cell_size": cell_size, "init_log_std": init_log_std,
+                       "min_subgoal_cells": min_subgoal_cells}
+        self.min_subgoal_cells = min_subgoal_cells
         self.controller = GaussianMLPPolicy(**controller)
         self.predictor = StatePredictor(**predictor)
         self.predictor.requires_grad_(False)
@@ -49,10 +52,12 @@ class SubgoalPolicy(nn.Module):
 
     @classmethod
     def from_parts(cls, controller: GaussianMLPPolicy, predictor: StatePredictor, obs_dim: int,
-                   sigma: float) -> SubgoalPolicy:
-        """A policy equal to the prior: a copy of `controller`, `predictor`'s weights, std `sigma`."""
+                   sigma: float, min_subgoal_cells: float = 0.0) -> SubgoalPolicy:
+        """A policy equal to the prior: a copy of `controller`, `predictor`'s weights, std `sigma`, subgoals
+        aimed through as the prior's inverse model aims them (`min_subgoal_cells`)."""
         policy = cls(obs_dim, controller.kwargs["act_dim"], controller.kwargs, predictor.kwargs,
-                     cell_size=controller.kwargs["cell_size"], init_log_std=float(np.log(sigma)))
+                     cell_size=controller.kwargs["cell_size"], init_log_std=float(np.log(sigma)),
+                     min_subgoal_cells=min_subgoal_cells)
         policy.controller.load_state_dict(copy.deepcopy(controller.state_dict()))
         policy.predictor.load_state_dict(predictor.state_dict())
         return policy
@@ -64,7 +69,8 @@ class SubgoalPolicy(nn.Module):
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         observation, position, goal = self._split(x)
         subgoal = self.predictor(position, goal if self.predictor.context_dim else None)
-        mean, _ = self.controller(torch.cat([observation, subgoal - position], dim=-1))
+        relative = aim_through(subgoal - position, self.min_subgoal_cells)
+        mean, _ = self.controller(torch.cat([observation, relative], dim=-1))
         return mean, self.log_std.expand(x.shape[:-1] + self.log_std.shape)
 
     @torch.no_grad()
@@ -75,12 +81,13 @@ class SubgoalPolicy(nn.Module):
     def numpy_mean(self):
         """A frozen numpy copy of the mean, ``mean(x) -> action``, for per-step acting."""
         predict, controller, d = self.predictor.numpy_forward(), self.controller.numpy_mean(), self._body
+        min_cells = self.min_subgoal_cells
         conditioned = self.predictor.context_dim > 0
 
         def mean(x: np.ndarray) -> np.ndarray:
             position, goal = x[..., d:d + 2], x[..., d + 2:d + 4]
             subgoal = predict(position, goal if conditioned else None)
-            return controller(np.concatenate([x[..., :d], subgoal - position], axis=-1))
+            return controller(np.concatenate([x[..., :d], aim_through(subgoal - position, min_cells)], axis=-1))
 
         return mean
 

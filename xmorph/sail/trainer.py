@@ -43,6 +43,12 @@ from xmorph.sail.vae import StatePredictor
 from xmorph.tasks import expert_demonstrations, make_task
 
 
+CROSS_BODY_SUBGOALS = {"subgoal_cells": 0.4, "min_subgoal_cells": 0.3}
+"""How another body with a controller follows the expert's goal-space path (what `xmorph train` and the antmaze
+benchmarks use): subgoals 0.4 cells ahead of the expert whatever its control rate, and aimed through once closer
+than 0.3 cells. Chosen on the ant's init in the U-maze (benchmarks/results/antmaze_subgoals.json)."""
+
+
 @dataclass
 class SAILConfig(RunConfig):
     """Every knob of a SAIL run. The resolved config is written to the run folder."""
@@ -73,6 +79,10 @@ class SAILConfig(RunConfig):
     subgoal_cells: float | None = None
     """If set, the lookahead is chosen so that the expert moves this far (goal-space cells) in k steps on
     average: subgoals defined in distance, for bodies that run at different control rates."""
+    min_subgoal_cells: float = 0.0
+    """Across bodies: subgoals closer than this (cells) are pushed out to it along their direction before the
+    controller sees them, so the body walks through a close subgoal (the maze goal at the end) instead of slowing
+    down short of it (`xmorph.policy.aim_through`). 0 hands the controller f's subgoals as they are."""
     residual: bool = True
     goal_conditioned: bool | None = None
     """Condition f on the task's goal, f(s, goal). None: yes in the goal space (another body's subgoals must lead
@@ -188,7 +198,8 @@ class SAILTrainer:
             from xmorph.goal_controller import load_controller
 
             self.inverse = GoalControllerInverse(load_controller(cfg.controller), self.state_dim, self.act_dim,
-                                                 self.cell_size, self.goal_in_obs, capacity=cfg.inverse_capacity)
+                                                 self.cell_size, self.goal_in_obs, capacity=cfg.inverse_capacity,
+                                                 min_subgoal_cells=cfg.min_subgoal_cells)
         else:
             self.inverse = InverseDynamics(self.state_dim, self.act_dim, self.space, hidden=cfg.inverse_hidden,
                                            capacity=cfg.inverse_capacity)
@@ -199,7 +210,8 @@ class SAILTrainer:
                                  high=bounds[1])
         self.critic = WassersteinCritic(self.space.dim, gp_weight=cfg.gp_weight,
                                         reward_scale=cfg.reward_scale or 1.0 / self.time_limit)
-        policy = (SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.obs_dim, cfg.sigma)
+        policy = (SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.obs_dim, cfg.sigma,
+                                           cfg.min_subgoal_cells)
                   if cfg.policy == "subgoal" else None)
         self.ac = ActorCritic(self.obs_dim, self.act_dim, hidden=cfg.hidden, cell_size=self.cell_size,
                               init_log_std=float(np.log(cfg.sigma)), goal_input=self.task.goal_input,

@@ -1,0 +1,76 @@
+"""How far ahead the ant's subgoals lie, and how close a subgoal may get before the ant aims through it: the
+prior (the shipped controller following f's subgoals, no RL, i.e. SAIL's init) in the U-maze for each pair.
+
+    python -m benchmarks.antmaze_subgoals --seeds 0 1 --pairs 0.35:0.3 0.5:0 [--episodes 100] [--name NAME]
+
+`subgoal_cells` sets the lookahead k so that the point expert moves that far in k steps; `min_subgoal_cells`
+pushes closer subgoals out to that distance (`xmorph.policy.aim_through`). Each pair trains f with each seed as
+`xmorph train` does and evaluates the init over `--episodes` episodes; writes
+benchmarks/results/<name>.json (default antmaze_subgoals).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+import xmorph
+from benchmarks.common import record_start, write_result
+from xmorph.cli import _shipped_controller
+from xmorph.evaluate import evaluate_policy
+from xmorph.runs import Run
+from xmorph.sail.trainer import SAILConfig, SAILTrainer
+
+
+def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int) -> dict:
+    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=seed, controller=_shipped_controller("ant"),
+                     subgoal_cells=subgoal_cells, min_subgoal_cells=min_subgoal_cells)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
+        trainer.pretrain_state_predictor()
+    policy = trainer.prior_policy()  # = the SubgoalPolicy at iteration 0 (tests/test_sail_components.py)
+    result = evaluate_policy(policy, xmorph.make_maze_env("ant", "umaze"), episodes=episodes, progress=False,
+                             keep_trajectories=False)
+    return {"seed": seed, "subgoal_cells": subgoal_cells, "min_subgoal_cells": min_subgoal_cells,
+            "lookahead": trainer.cfg.lookahead, "success_rate": result.success_rate,
+            "goal_cell_rate": result.goal_cell_rate, "flip_rate": result.flip_rate,
+            "mean_steps_to_goal": result.mean_steps_to_goal}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--pairs", nargs="+", required=True, help="SUBGOAL_CELLS:MIN_SUBGOAL_CELLS")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--name", default="antmaze_subgoals")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    record_start()
+    rows = []
+    for pair in args.pairs:
+        subgoal_cells, min_cells = (float(v) for v in pair.split(":"))
+        for seed in args.seeds:
+            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes))
+            print(rows[-1], flush=True)
+    summary = []
+    for pair in args.pairs:
+        subgoal_cells, min_cells = (float(v) for v in pair.split(":"))
+        rates = [r["success_rate"] for r in rows
+                 if r["subgoal_cells"] == subgoal_cells and r["min_subgoal_cells"] == min_cells]
+        summary.append({"subgoal_cells": subgoal_cells, "min_subgoal_cells": min_cells,
+                        "success_mean": float(np.mean(rates)), "success_std": float(np.std(rates)),
+                        "per_seed": rates})
+    path = write_result(args.name, {"episodes": args.episodes, "rows": rows, "summary": summary})
+    for s in summary:
+        print(f"subgoal {s['subgoal_cells']} min {s['min_subgoal_cells']}: {s['success_mean']:.3f} +- "
+              f"{s['success_std']:.3f} {s['per_seed']}")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
