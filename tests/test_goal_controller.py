@@ -65,3 +65,13 @@ def test_aim_through_pushes_close_subgoals_out_and_leaves_far_ones():
     assert np.all(np.isfinite(aimed[3]))
     np.testing.assert_allclose(aim_through(torch.as_tensor(relative), 0.5).numpy(), aimed)
     np.testing.assert_array_equal(aim_through(relative, 0.0), relative)
+
+
+def test_subgoals_in_a_maze_are_in_line_of_sight():
+    """In a maze with walls, the straight way to every subgoal stays on free floor (sampled every 0.05 cells)."""
+    task = SubgoalTask(xmorph.make_maze_env("ant", "medium", continuing_task=True), 0.3, 1.0)
+    maze = task.maze_env.maze_spec
+    for seed in range(20):
+        obs, _ = task.reset(seed=seed)
+        here, goal = obs["achieved_goal"] / task.cell, obs["desired_goal"] / task.cell
+        assert all(maze.is_free(maze.cell_of(here + t * (goal - here))) for t in np.linspace(0, 1, 21))

@@ -120,8 +120,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
     s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
-    t = s.add_parser("train", help="train it by PPO in the open arena")
+    t = s.add_parser("train", help="train it by PPO in the open arena (or a maze with walls, --maze)")
     t.add_argument("--morphology", default="ant")
+    t.add_argument("--maze", default="arena",
+                   help="where subgoals are drawn (in line of sight, on free floor); default: the open arena")
     t.add_argument("--steps", type=int, default=2_000_000)
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--name", default=None, help="run folder name under --runs-dir")
@@ -308,6 +310,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     env = xmorph.make_maze_env(morphology, maze)
     policy = load_policy(args.policy, env=env, seed=args.seed)
     result = evaluate_policy(policy, env, episodes=args.episodes, seed=args.seed)
+    success_radius = env.unwrapped.success_radius
     env.close()
 
     config = {"command": "evaluate", "policy": args.policy, "morphology": morphology, "maze": maze,
@@ -321,11 +324,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         out = Run(Path(RUNS_DIR) / default_run_name("eval", safe, morphology, maze), config)
     report = {**config, **result.to_dict()}
     out.write_json("evaluation.json", report)
-    out.log(0, **{f"eval/{k}": v for k, v in result.to_dict().items()
-                  if isinstance(v, (int, float)) and v is not None})
+    if args.out or not run_config:  # a training run's metrics are its iterations'; its evaluation.json has this
+        out.log(0, **{f"eval/{k}": v for k, v in result.to_dict().items()
+                      if isinstance(v, (int, float)) and v is not None})
     picture = plot_trajectories(xmorph.get_maze(maze), result.trajectories, out.path / "trajectories.png",
                                 title=f"{Path(args.policy).name} ({morphology}) in {maze}: "
-                                      f"success {result.success_rate:.2f}")
+                                      f"success {result.success_rate:.2f}", success_radius=success_radius)
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")
@@ -398,9 +402,10 @@ def cmd_controller(args: argparse.Namespace) -> int:
         import xmorph
 
         xmorph.get_morphology(args.morphology)
+        xmorph.get_maze(args.maze)
         if args.init_from and not Path(args.init_from).is_file():
             raise XmorphError(f"--init-from {args.init_from}: no such file")
-        cfg = ControllerConfig(morphology=args.morphology, steps=args.steps, seed=args.seed,
+        cfg = ControllerConfig(morphology=args.morphology, maze=args.maze, steps=args.steps, seed=args.seed,
                                torch_threads=args.threads, init_from=args.init_from,
                                subgoal_min=args.subgoal_min, subgoal_max=args.subgoal_max,
                                min_log_std=args.min_log_std, reach_radius=args.reach_radius)

@@ -96,8 +96,9 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
 
 
 def plot_trajectories(maze: Maze, trajectories: list[Trajectory], path: str | os.PathLike,
-                      title: str = "") -> Path:
-    """Draw goal-space trajectories over the maze map (walls grey; green successes, red failures)."""
+                      title: str = "", success_radius: float = 0.45) -> Path:
+    """Draw goal-space trajectories over the maze map (walls grey; green successes, red failures) and the goal
+    region, `success_radius` metres (the env's `success_radius`) around the first episode's goal."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -116,7 +117,7 @@ def plot_trajectories(maze: Maze, trajectories: list[Trajectory], path: str | os
         ax.plot(traj.positions[:, 0], traj.positions[:, 1], color=colour, alpha=0.35, lw=1)
         ax.plot(*traj.positions[0], "o", color="tab:blue", ms=2.5, alpha=0.6)
     for traj in trajectories[:1]:  # the goal region of the first episode (goals vary by the position noise)
-        ax.add_patch(Circle(traj.desired_goals[0] / traj.cell_size, 0.45 / traj.cell_size, color="gold",
+        ax.add_patch(Circle(traj.desired_goals[0] / traj.cell_size, success_radius / traj.cell_size, color="gold",
                             alpha=0.6))
     ax.set_xlim(-cols / 2, cols / 2)
     ax.set_ylim(-rows / 2, rows / 2)

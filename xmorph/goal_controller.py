@@ -48,14 +48,18 @@ class SubgoalTask(gym.Wrapper):
         self.reached = 0
 
     def _draw(self, position: np.ndarray) -> None:
-        """A subgoal `subgoal_min`..`subgoal_max` cells away that lies on free floor."""
+        """A subgoal `subgoal_min`..`subgoal_max` cells away, in line of sight on free floor: every point of the
+        way there is 0.2 cells clear of walls, so that in a maze with walls (not only the open arena) every
+        subgoal can be walked to straight, as a state predictor's subgoals along a corridor can."""
         maze = self.maze_env.maze_spec
         here = position / self.cell
+        margins = ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))
         for _ in range(100):
             angle = self.np_random.uniform(0, 2 * np.pi)
             r = self.np_random.uniform(self.subgoal_min, self.subgoal_max)
             goal = here + r * np.array([np.cos(angle), np.sin(angle)])
-            if all(maze.is_free(maze.cell_of(goal + d)) for d in ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))):
+            way = [here + t * (goal - here) for t in np.linspace(0.25, 1.0, 4)]
+            if all(maze.is_free(maze.cell_of(p + d)) for p in way for d in margins):
                 break
         self.subgoal = goal * self.cell
         self._distance = float(np.linalg.norm(goal - here))
