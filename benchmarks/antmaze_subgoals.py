@@ -2,6 +2,7 @@
 prior (the shipped controller following f's subgoals, no RL, i.e. SAIL's init) in the U-maze for each pair.
 
     python -m benchmarks.antmaze_subgoals --seeds 0 1 --pairs 0.35:0.3 0.5:0 [--episodes 100] [--name NAME]
+        [--controller PATH]
 
 `subgoal_cells` sets the lookahead k so that the point expert moves that far in k steps; `min_subgoal_cells`
 pushes closer subgoals out to that distance (`xmorph.policy.aim_through`). Each pair trains f with each seed as
@@ -26,8 +27,8 @@ from xmorph.runs import Run
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
 
 
-def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int) -> dict:
-    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=seed, controller=_shipped_controller("ant"),
+def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int, controller: str) -> dict:
+    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=seed, controller=controller,
                      subgoal_cells=subgoal_cells, min_subgoal_cells=min_subgoal_cells)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
@@ -48,14 +49,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--name", default="antmaze_subgoals")
+    parser.add_argument("--controller", default=None, help="an ant controller (default: the shipped one)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     record_start()
+    controller = args.controller or _shipped_controller("ant")
     rows = []
     for pair in args.pairs:
         subgoal_cells, min_cells = (float(v) for v in pair.split(":"))
         for seed in args.seeds:
-            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes))
+            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes, controller))
             print(rows[-1], flush=True)
     summary = []
     for pair in args.pairs:
@@ -65,7 +68,8 @@ def main() -> None:
         summary.append({"subgoal_cells": subgoal_cells, "min_subgoal_cells": min_cells,
                         "success_mean": float(np.mean(rates)), "success_std": float(np.std(rates)),
                         "per_seed": rates})
-    path = write_result(args.name, {"episodes": args.episodes, "rows": rows, "summary": summary})
+    path = write_result(args.name, {"controller": controller, "episodes": args.episodes, "rows": rows,
+                                    "summary": summary})
     for s in summary:
         print(f"subgoal {s['subgoal_cells']} min {s['min_subgoal_cells']}: {s['success_mean']:.3f} +- "
               f"{s['success_std']:.3f} {s['per_seed']}")
