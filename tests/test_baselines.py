@@ -116,3 +116,30 @@ def test_expert_train_then_demos_from_it(cli, tmp_path):
     code, out, err = cli("expert", "evaluate", str(tmp_path / "expert" / "expert.zip"), "--morphology",
                          "light_swimmer", "--episodes", "1")
     assert code == 0 and "mean_return" in out
+
+
+def test_expert_training_checkpoints_and_resumes(tmp_path, capsys):
+    """`train_expert` keeps a checkpoint (model, SAC replay buffer, state) in <out>/training/; resume=True continues
+    from its step count with the replay buffer restored; other settings or a forgotten --resume are refused."""
+    import json
+
+    from stable_baselines3 import SAC
+
+    from xmorph.errors import XmorphError
+    from xmorph.experts.trained import train_expert
+
+    out = tmp_path / "expert"
+    kwargs = {"learning_starts": 50, "batch_size": 32, "buffer_size": 1000}
+    train_expert("swimmer", "sac", steps=230, out=out, episodes=1, checkpoint_every=100, **kwargs)
+    assert json.loads((out / "training" / "state.json").read_text())["num_timesteps"] == 230
+    with pytest.raises(XmorphError, match="--resume"):
+        train_expert("swimmer", "sac", steps=300, out=out, episodes=1, checkpoint_every=100, **kwargs)
+    with pytest.raises(XmorphError, match="other settings"):
+        train_expert("swimmer", "sac", steps=300, seed=1, out=out, episodes=1, resume=True, **kwargs)
+    capsys.readouterr()
+    train_expert("swimmer", "sac", steps=300, out=out, episodes=1, checkpoint_every=100, resume=True, **kwargs)
+    assert "at 230 of 300 steps" in capsys.readouterr().out
+    assert json.loads((out / "training" / "state.json").read_text())["num_timesteps"] == 300
+    model = SAC.load(out / "training" / "model.zip", device="cpu")
+    model.load_replay_buffer(out / "training" / "replay_buffer.pkl")
+    assert model.num_timesteps == 300 and model.replay_buffer.size() == 300

@@ -30,22 +30,46 @@ def _algorithm(name: str):
 
 def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed: int = 0,
                  out: str | Path | None = None, episodes: int = 20, threads: int | None = None,
-                 **algorithm_kwargs: Any) -> dict[str, Any]:
+                 checkpoint_every: int = 50_000, resume: bool = False, **algorithm_kwargs: Any) -> dict[str, Any]:
     """Train `algorithm` on the body's standard task for `steps` env steps; save expert.zip and expert.json
-    (return over `episodes` evaluation episodes, the settings) to `out` (default experts/<body>)."""
+    (return over `episodes` evaluation episodes, the settings) to `out` (default experts/<body>).
+
+    Every `checkpoint_every` steps the model (and SAC's replay buffer) is written to `out`/training/, so a killed
+    run continues from there with `resume=True` (same body, algorithm, seed and keywords, checked) instead of
+    starting over. SB3 does not restore its random generators' state, so a resumed run is not bit-identical to
+    an uninterrupted one."""
     import torch
 
     from xmorph.registration import make_task_env
 
     if threads:
         torch.set_num_threads(threads)
+    out = Path(out or Path("experts") / body)
+    training = out / "training"
+    settings = {"body": body, "algorithm": algorithm, "steps": steps, "seed": seed,
+                "algorithm_kwargs": algorithm_kwargs}
     env = make_task_env(body)
     cls = _algorithm(algorithm)
-    model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **algorithm_kwargs)
+    if resume and (training / "model.zip").is_file():
+        saved = json.loads((training / "state.json").read_text())
+        if {k: saved[k] for k in settings if k != "steps"} != {k: v for k, v in settings.items() if k != "steps"}:
+            raise XmorphError(f"{training} holds a run with other settings {saved}; pick another --out")
+        model = cls.load(training / "model.zip", env=env, device="cpu")
+        if (training / "replay_buffer.pkl").is_file():
+            model.load_replay_buffer(training / "replay_buffer.pkl")
+        elapsed = saved["train_seconds"]
+        print(f"resuming {training} at {model.num_timesteps} of {steps} steps")
+    else:
+        if (training / "model.zip").is_file():
+            raise XmorphError(f"{training} holds a half-trained expert: pass --resume, or pick another --out")
+        model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **algorithm_kwargs)
+        elapsed = 0.0
     start = time.perf_counter()
-    model.learn(total_timesteps=steps, progress_bar=False, callback=_progress(steps, f"{algorithm} {body}"))
-    seconds = time.perf_counter() - start
-    out = Path(out or Path("experts") / body)
+    checkpoint = _checkpoint(training, settings, checkpoint_every, lambda: elapsed + time.perf_counter() - start)
+    model.learn(total_timesteps=max(steps - model.num_timesteps, 0), progress_bar=False,
+                reset_num_timesteps=False,
+                callback=[_progress(steps, f"{algorithm} {body}", model.num_timesteps), checkpoint])
+    seconds = elapsed + time.perf_counter() - start
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "expert.zip", exclude=["replay_buffer"])
     score = _evaluate(lambda obs: model.predict(np.asarray(obs), deterministic=True)[0], body, episodes)
@@ -58,14 +82,53 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     return info
 
 
-def _progress(steps: int, label: str):
+def _checkpoint(folder: Path, settings: dict[str, Any], every: int, seconds):
+    """An SB3 callback that keeps one checkpoint (model, replay buffer, state.json) in `folder`, replaced
+    atomically every `every` steps, so a crash mid-write leaves the previous one whole."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    def replace(write, name: str) -> None:
+        partial = folder / f".{name}.partial"  # has a suffix, so SB3 adds no .zip / .pkl of its own
+        write(partial)
+        partial.replace(folder / name)
+
+    class Checkpoint(BaseCallback):
+        saved_at = None
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            # after a rollout the replay buffer holds every step taken (at _on_step it lacks the current one)
+            if self.saved_at is None:
+                self.saved_at = self.num_timesteps - self.num_timesteps % every if every else 0
+            if every and self.num_timesteps - self.saved_at >= every:
+                self._save()
+
+        def _on_training_end(self) -> None:
+            if every and self.num_timesteps != self.saved_at:  # so that a later, longer run can go on from here
+                self._save()
+
+        def _save(self) -> None:
+            self.saved_at = self.num_timesteps
+            folder.mkdir(parents=True, exist_ok=True)
+            replace(self.model.save, "model.zip")
+            if getattr(self.model, "replay_buffer", None) is not None:
+                replace(self.model.save_replay_buffer, "replay_buffer.pkl")
+            state = {**settings, "num_timesteps": self.num_timesteps, "train_seconds": seconds()}
+            replace(lambda p: p.write_text(json.dumps(state, indent=2) + "\n"), "state.json")
+
+    return Checkpoint()
+
+
+def _progress(steps: int, label: str, done: int = 0):
     """A tqdm bar over env steps (SB3's own bar needs `rich`, which xmorph does not depend on)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from tqdm.auto import tqdm
 
     class Progress(BaseCallback):
         def _on_training_start(self) -> None:
-            self.bar = tqdm(total=steps, desc=label, unit="step", mininterval=2.0)
+            self.bar = tqdm(total=steps, initial=done, desc=label, unit="step", mininterval=2.0)
 
         def _on_step(self) -> bool:
             self.bar.update(self.training_env.num_envs)
