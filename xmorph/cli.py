@@ -445,6 +445,8 @@ def cmd_controller(args: argparse.Namespace) -> int:
 def _controller_command(cfg) -> str:
     """The `xmorph controller train` command line that reproduces a controller config."""
     cmd = f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} --seed {cfg.seed}"
+    if cfg.maze != "arena":
+        cmd += f" --maze {cfg.maze}"
     if cfg.init_from:
         cmd += f" --init-from {cfg.init_from}"
     if (cfg.subgoal_min, cfg.subgoal_max) != (0.25, 1.0):

@@ -112,7 +112,8 @@ class ControllerConfig(RunConfig):
     controller's std fell from 0.6 to 0.02 and its reach rate stopped improving after 1.5M steps)."""
     init_from: str | None = None
     """A controller run's checkpoint (or a saved controller) to start from: refine a shipped controller on a
-    new task setting instead of learning to walk again. Its steps count towards the controller's total."""
+    new task setting instead of learning to walk again. A run checkpoint brings its env-step count along; a
+    saved controller (controller.pt) does not, so add the steps in its controller.json when reporting a total."""
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
     eval_every: int = 20
     eval_episodes: int = 30
