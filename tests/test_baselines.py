@@ -143,3 +143,38 @@ def test_expert_training_checkpoints_and_resumes(tmp_path, capsys):
     model = SAC.load(out / "training" / "model.zip", device="cpu")
     model.load_replay_buffer(out / "training" / "replay_buffer.pkl")
     assert model.num_timesteps == 300 and model.replay_buffer.size() == 300
+
+
+def test_dense_ppo_killed_and_resumed_ends_as_one_never_interrupted(tmp_path, monkeypatch):
+    """The shared PPO-on-env-reward loop (`xmorph.rl`), through the dense-reward baseline: a run killed in its third
+    iteration and resumed from its checkpoint ends with the same weights as a run never interrupted."""
+    import torch
+
+    import xmorph.rl
+    from xmorph.baselines.dense_ppo import DensePPOConfig, train_dense_ppo
+    from xmorph.sail.ppo import PPOConfig
+
+    cfg = DensePPOConfig(morphology="point", maze="umaze", steps=3 * 256, steps_per_iteration=256,
+                         hidden=(16,), eval_every=2, eval_episodes=1, checkpoint_every=1,
+                         ppo=PPOConfig(kl_coef=0.0, epochs=2, minibatch_size=128))
+    train_dense_ppo(cfg, tmp_path / "whole", progress=False)
+
+    update, calls = xmorph.rl.ppo_update, []
+
+    def dies_in_the_third(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return update(*args, **kwargs)
+
+    monkeypatch.setattr(xmorph.rl, "ppo_update", dies_in_the_third)
+    with pytest.raises(KeyboardInterrupt):
+        train_dense_ppo(cfg, tmp_path / "killed", progress=False)
+    monkeypatch.setattr(xmorph.rl, "ppo_update", update)
+    train_dense_ppo(cfg, tmp_path / "killed", resume=True, progress=False)
+
+    whole, resumed = (torch.load(tmp_path / name / "checkpoints" / "latest.pt", weights_only=False)
+                      for name in ("whole", "killed"))
+    assert whole["iteration"] == resumed["iteration"] == 3
+    for key, value in whole["actor_critic"].items():
+        assert torch.equal(value, resumed["actor_critic"][key]), key

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,13 +21,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
-from xmorph.policy import GaussianMLPPolicy, load_policy_module, policy_entry, relative_goal_obs, save_policy
+from xmorph.policy import GaussianMLPPolicy, load_policy_module, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
-from xmorph.sail.rollout import collect, reinforce_on_env_reward
+from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
 
 
 class SubgoalTask(gym.Wrapper):
@@ -168,46 +166,22 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
     act_dim = env.action_space.shape[0]
     ac = ActorCritic(obs_dim, act_dim, hidden=cfg.hidden, cell_size=cell, init_log_std=cfg.init_log_std,
                      goal_input="relative")
-    optimizer = torch.optim.Adam(ac.parameters(), lr=cfg.ppo.lr)
-    iteration, env_steps = 0, 0
-    state = run.load_checkpoint() if resume else None
-    if state is not None:
-        ac.load_state_dict(state["actor_critic"])
-        optimizer.load_state_dict(state["optimizer"])
-        iteration, env_steps = state["iteration"], state["env_steps"]
-        run.truncate_metrics(iteration)
-    elif cfg.init_from:
-        _warm_start(ac, cfg.init_from)
-    else:  # inputs are normalised with statistics of a short random-policy run
-        probe = collect(env, ac.policy, 2048, np.random.default_rng([cfg.seed, 9]),
-                        lambda o: relative_goal_obs(o, cell))
-        ac.policy.normalizer.fit(probe.obs)
-    total = max(1, cfg.steps // cfg.steps_per_iteration)
-    bar = tqdm(total=total, initial=iteration, desc=f"{cfg.morphology} controller", unit="it", disable=not progress)
-    while iteration < total:
-        iteration += 1
-        start = time.perf_counter()
-        rng = np.random.default_rng([cfg.seed, 2, iteration])
-        gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
-        r, stats = reinforce_on_env_reward(env, ac, optimizer, cfg.ppo, cfg.steps_per_iteration, rng, gen,
-                                           lambda o: relative_goal_obs(o, cell), cfg.min_log_std)
-        env_steps += cfg.steps_per_iteration
-        episodes = max(int(r.episode_end.sum()), 1)
-        metrics = {"env_steps": env_steps, "reward_per_step": float(r.rewards.mean()),
-                   "flips_per_episode": float(r.terminated.sum()) / episodes,
-                   "policy_std": float(ac.policy.log_std.exp().mean().detach()),
-                   "iteration_seconds": time.perf_counter() - start, **stats}
-        if iteration % cfg.eval_every == 0 or iteration == total:
-            metrics.update({f"eval/{k}": v for k, v in reach_accuracy(ac.policy, cfg, cfg.eval_episodes).items()
-                            if v is not None})
-        run.log(iteration, **metrics)
-        if iteration % cfg.checkpoint_every == 0 or iteration == total:
-            run.save_checkpoint({"policy": policy_entry(ac.policy), "actor_critic": ac.state_dict(),
-                                 "optimizer": optimizer.state_dict(), "iteration": iteration,
-                                 "env_steps": env_steps}, step=iteration)
-        bar.update(1)
-        bar.set_postfix(reward=f"{metrics['reward_per_step']:.3f}", reach=metrics.get("eval/reach_rate", "-"))
-    bar.close()
+    inputs_of = lambda o: relative_goal_obs(o, cell)  # noqa: E731
+
+    def start() -> None:
+        if cfg.init_from:
+            _warm_start(ac, cfg.init_from)
+        else:
+            fit_inputs_on_random_policy(env, ac, inputs_of, cfg.seed)
+
+    def rollout_metrics(r) -> dict[str, float]:
+        return {"flips_per_episode": float(r.terminated.sum()) / max(int(r.episode_end.sum()), 1),
+                "policy_std": float(ac.policy.log_std.exp().mean().detach())}
+
+    train_on_env_reward(run, cfg, env, ac, inputs_of, resume=resume, start=start,
+                        evaluate=lambda: reach_accuracy(ac.policy, cfg, cfg.eval_episodes),
+                        label=f"{cfg.morphology} controller", postfix="reach_rate",
+                        rollout_metrics=rollout_metrics, progress=progress)
     run.close()
     env.close()
     return ac.policy

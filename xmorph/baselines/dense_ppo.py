@@ -8,20 +8,18 @@ goal. Evaluation is on the standard, terminating task.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
 from xmorph.evaluate import evaluate_policy
-from xmorph.policy import flatten_goal_obs, policy_entry
+from xmorph.policy import flatten_goal_obs
 from xmorph.registration import make_maze_env
 from xmorph.runs import Run
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
-from xmorph.sail.rollout import collect, reinforce_on_env_reward
+from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
 
 
 @dataclass
@@ -57,42 +55,15 @@ def train_dense_ppo(cfg: DensePPOConfig, run_dir: str | Path, resume: bool = Fal
     obs_dim = env.observation_space["observation"].shape[0] + 4
     ac = ActorCritic(obs_dim, env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
                      init_log_std=cfg.init_log_std)
-    optimizer = torch.optim.Adam(ac.parameters(), lr=cfg.ppo.lr)
-    iteration, env_steps = 0, 0
-    state = run.load_checkpoint() if resume else None
-    if state is not None:
-        ac.load_state_dict(state["actor_critic"])
-        optimizer.load_state_dict(state["optimizer"])
-        iteration, env_steps = state["iteration"], state["env_steps"]
-        run.truncate_metrics(iteration)
-    else:  # input statistics of a short random-policy run, as the controller does
-        probe = collect(env, ac.policy, 2048, np.random.default_rng([cfg.seed, 9]), inputs_of)
-        ac.policy.normalizer.fit(probe.obs)
-    total = cfg.steps // cfg.steps_per_iteration
-    bar = tqdm(total=total, initial=iteration, desc=f"PPO {cfg.morphology} {cfg.maze}", unit="it",
-               disable=not progress)
-    while iteration < total:
-        iteration += 1
-        start = time.perf_counter()
-        rng = np.random.default_rng([cfg.seed, 2, iteration])
-        gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
-        r, stats = reinforce_on_env_reward(env, ac, optimizer, cfg.ppo, cfg.steps_per_iteration, rng, gen,
-                                           inputs_of, cfg.min_log_std)
-        env_steps += cfg.steps_per_iteration
-        metrics = {"env_steps": env_steps, "reward_per_step": float(r.rewards.mean()),
-                   "iteration_seconds": time.perf_counter() - start, **stats}
-        if iteration % cfg.eval_every == 0 or iteration == total:
-            result = evaluate_policy(ac.policy.frozen_act(), eval_env, episodes=cfg.eval_episodes, progress=False,
-                                     keep_trajectories=False)
-            metrics.update({"eval/success_rate": result.success_rate, "eval/flip_rate": result.flip_rate})
-        run.log(iteration, **metrics)
-        if iteration % cfg.checkpoint_every == 0 or iteration == total:
-            run.save_checkpoint({"policy": policy_entry(ac.policy), "actor_critic": ac.state_dict(),
-                                 "optimizer": optimizer.state_dict(), "iteration": iteration,
-                                 "env_steps": env_steps}, step=iteration)
-        bar.update(1)
-        bar.set_postfix(reward=f"{metrics['reward_per_step']:.3f}", success=metrics.get("eval/success_rate", "-"))
-    bar.close()
+
+    def evaluate() -> dict[str, float]:
+        result = evaluate_policy(ac.policy.frozen_act(), eval_env, episodes=cfg.eval_episodes, progress=False,
+                                 keep_trajectories=False)
+        return {"success_rate": result.success_rate, "flip_rate": result.flip_rate}
+
+    train_on_env_reward(run, cfg, env, ac, inputs_of, resume=resume,
+                        start=lambda: fit_inputs_on_random_policy(env, ac, inputs_of, cfg.seed), evaluate=evaluate,
+                        label=f"PPO {cfg.morphology} {cfg.maze}", postfix="success_rate", progress=progress)
     last = run.metrics()[-1]
     run.close()
     env.close()

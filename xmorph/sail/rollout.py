@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from xmorph.policy import GaussianMLPPolicy
-from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob, ppo_update
+from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob
 
 
 @dataclass
@@ -91,16 +91,3 @@ def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOCo
     return Batch(obs=obs, actions=torch.as_tensor(rollout.actions), log_probs=torch.as_tensor(rollout.log_probs),
                  advantages=torch.as_tensor(adv), returns=torch.as_tensor(returns), prior_mean=prior_mean,
                  prior_std=prior_std)
-
-
-def reinforce_on_env_reward(env, ac: ActorCritic, optimizer: torch.optim.Optimizer, cfg: PPOConfig, steps: int,
-                            rng: np.random.Generator, gen: torch.Generator, inputs_of: Callable[[dict], np.ndarray],
-                            min_log_std: float | None = None) -> tuple[Rollout, dict[str, float]]:
-    """One iteration of plain PPO on the env's own reward (no prior): collect `steps`, update, floor the std.
-    Serves the goal-conditioned controller and the plain-PPO baseline."""
-    rollout = collect(env, ac.policy, steps, rng, inputs_of)
-    stats = ppo_update(ac, optimizer, ppo_batch(ac, rollout, rollout.rewards, cfg), cfg, gen)
-    if min_log_std is not None:
-        with torch.no_grad():
-            ac.policy.log_std.clamp_(min=min_log_std)
-    return rollout, stats
