@@ -2,12 +2,15 @@
 
 When the expert is another body (a point mass teaching an ant) there are no expert actions to learn an inverse
 model from, so the imitator learns, from its own experience only, to reach subgoals a short distance away. It
-belongs to the morphology, not to a maze: it is trained once in an open arena and reused in every maze.
+belongs to the morphology, not to a maze: it is trained once (in an open arena, then among walls) and reused in
+every maze.
 
-Recipe: PPO (xmorph's, without a prior) in the `arena` maze on `SubgoalTask`: a random subgoal 0.25 to 1 cell
-away in a random direction; reward = progress towards it (cells) times `progress_scale`, a bonus when it is
+Recipe: PPO (xmorph's, without a prior; `xmorph.rl`) in the `arena` maze on `SubgoalTask`: a random subgoal 0.25
+to 1 cell away in a random direction; reward = progress towards it (cells) times `progress_scale`, a bonus when it is
 reached (and a new subgoal is drawn from there), a small bonus per upright step, a small control cost, and a
-penalty when the body flips, which also ends the episode. The policy sees the body's observation and the relative subgoal vector in cells.
+penalty when the body flips, which also ends the episode. The policy sees the body's observation and the
+relative subgoal vector in cells. Subgoals lie in line of sight, so the same task also trains among walls
+(`maze='medium'`: the ant's third stage).
 """
 
 from __future__ import annotations

@@ -135,7 +135,8 @@ class GoalControllerInverse(_LearnsFromReplay):
     """
 
     def __init__(self, controller: nn.Module, state_dim: int, act_dim: int, cell_size: float,
-                 goal_in_observation: bool, capacity: int = 200_000, lr: float = 1e-4, min_subgoal_cells: float = 0.0):
+                 goal_in_observation: bool, capacity: int = 200_000, lr: float = 1e-4,
+                 min_subgoal_cells: float = 0.0):
         super().__init__()
         self.controller = controller
         self.cell_size, self.goal_in_observation = cell_size, goal_in_observation
