@@ -130,8 +130,9 @@ class GoalControllerInverse(_LearnsFromReplay):
     """A body's goal-conditioned controller (`xmorph.goal_controller`) as the inverse model g_m(s, subgoal).
 
     The target is a goal-space subgoal (cells); the controller sees the body's observation and the subgoal
-    relative to the body. It is fine-tuned online like the plain inverse model, by hindsight: the position the
-    body actually reached k steps later is the subgoal its action was good for.
+    relative to the body, pushed out to `min_subgoal_cells` when closer (`xmorph.policy.aim_through`). It is
+    fine-tuned online like the plain inverse model, by hindsight: the position the body actually reached k steps
+    later is the subgoal its action was good for.
     """
 
     def __init__(self, controller: nn.Module, state_dim: int, act_dim: int, cell_size: float,
