@@ -1,8 +1,8 @@
 """What a user would try instead of SAIL for point -> ant in the U-maze (issue #4's baselines), same ant env:
 
-    python benchmarks/antmaze_baselines.py --baseline straight            # (a)
-    python benchmarks/antmaze_baselines.py --baseline subgoals --seed S   # (b)
-    python benchmarks/antmaze_baselines.py --baseline dense-ppo --seed S [--steps 1000000] [--threads 1]  # (c)
+    python -m benchmarks.antmaze_baselines --baseline straight            # (a)
+    python -m benchmarks.antmaze_baselines --baseline subgoals --seed S   # (b)
+    python -m benchmarks.antmaze_baselines --baseline dense-ppo --seed S [--steps 1000000] [--threads 1]  # (c)
 
 (a) the shipped ant controller steered straight at the final goal (no demonstrations);
 (b) the controller following the state predictor's subgoals, no RL (the prior mean g(s, f(s)): the paper's

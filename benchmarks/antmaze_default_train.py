@@ -1,6 +1,6 @@
 """Wall-clock of the main command, exactly as a user runs it, on this machine:
 
-    python benchmarks/antmaze_default_train.py
+    python -m benchmarks.antmaze_default_train
 
 Runs `xmorph train --expert point --imitator ant` with every default (U-maze, 50 generated point demonstrations,
 the shipped ant controller, 100 SAIL iterations) into runs/default-point-ant/ (removed first), timing it end to

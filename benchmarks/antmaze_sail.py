@@ -1,6 +1,6 @@
 """Cross-morphology SAIL: an ant crossing the U-maze from point-mass demonstrations (the paper's Section 5.1.2).
 
-    python benchmarks/antmaze_sail.py [--iterations 300] [--seed 0]
+    python -m benchmarks.antmaze_sail [--iterations 300] [--seed 0]
 
 Trains `xmorph train --expert point --imitator ant` with the shipped ant controller into
 runs/sail-point-ant-s<seed>/ (resuming it if it exists), evaluates the pre-trained policy (the paper's "init")

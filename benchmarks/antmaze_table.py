@@ -1,6 +1,6 @@
 """The point -> ant comparison table from the committed result files (no training; run after the benchmarks):
 
-    python benchmarks/antmaze_table.py
+    python -m benchmarks.antmaze_table
 
 Reads benchmarks/results/antmaze_sail_s*.json, antmaze_baseline_*.json and sail_point_umaze_*_s0.json and
 writes benchmarks/results/antmaze.md and antmaze.json: success over 100 evaluation episodes per seed, the mean

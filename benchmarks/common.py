@@ -27,7 +27,7 @@ def provenance() -> dict[str, Any]:
     import torch
 
     return {
-        "command": " ".join(["python", _relative(sys.argv[0]), *sys.argv[1:]]),
+        "command": " ".join(["python", *_script(sys.argv[0]), *sys.argv[1:]]),
         "commit": git("rev-parse", "HEAD"),
         "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
         "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
@@ -53,6 +53,14 @@ def env_step_rate(body: str, maze: str, steps: int = 2048, action_scale: float =
             env.reset()
     env.close()
     return steps / (time.perf_counter() - start)
+
+
+def _script(path: str) -> list[str]:
+    """How to run the script again: ``-m benchmarks.name`` for a benchmark (its imports need the package)."""
+    relative = _relative(path)
+    if relative.startswith("benchmarks/") and relative.endswith(".py"):
+        return ["-m", relative[:-3].replace("/", ".")]
+    return [relative]
 
 
 def _relative(path: str) -> str:

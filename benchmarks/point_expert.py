@@ -1,6 +1,6 @@
 """The scripted point-mass expert in every built-in maze (100 seeded episodes each), and env step rates.
 
-    python benchmarks/point_expert.py [--episodes 100]
+    python -m benchmarks.point_expert [--episodes 100]
 """
 
 from __future__ import annotations

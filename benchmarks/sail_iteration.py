@@ -1,6 +1,6 @@
 """Cost of one SAIL iteration (2048 steps) on AntMaze-sized inputs, per phase, on this machine.
 
-    python benchmarks/sail_iteration.py [--iterations 3] [--policy subgoal|mlp]
+    python -m benchmarks.sail_iteration [--iterations 3] [--policy subgoal|mlp]
 
 The ant runs the U-maze (policy input 31-d, body state 29-d, 8 actions), imitating point demonstrations in the
 goal space, as the default `xmorph train --expert point --imitator ant` does: the shipped controller, the

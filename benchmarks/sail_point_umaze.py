@@ -1,6 +1,6 @@
 """SAIL, point imitating point in the U-maze: success rate before and after the online phase, wall-clock per phase.
 
-    python benchmarks/sail_point_umaze.py [--iterations 500] [--seed 0] [--prior default|weak]
+    python -m benchmarks.sail_point_umaze [--iterations 500] [--seed 0] [--prior default|weak]
 
 `default` is xmorph's default configuration (50 scripted demonstrations, g pre-trained on exploration and
 demonstrations, one-step prediction); `weak` is the CI learning test's deliberately weak prior (5 demonstrations,
