@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import torch
+import yaml
 
 import xmorph
 from benchmarks.common import RESULTS, record_start, write_result
@@ -52,7 +53,7 @@ def main() -> None:
     curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
               "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
     name = f"antmaze_sail_s{args.seed}"
-    run_config = __import__("yaml").safe_load((run_dir / "config.yaml").read_text())  # the run's own, resolved
+    run_config = yaml.safe_load((run_dir / "config.yaml").read_text())  # the run's own, resolved
     result = {"run_dir": str(run_dir), "config": run_config,
               "init": init.to_dict(), "final": final.to_dict(), "sail_env_steps": last["env_steps"],
               "pretrain_env_steps": last["pretrain_env_steps"],

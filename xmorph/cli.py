@@ -7,6 +7,7 @@ one line on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -371,7 +372,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     spec = read_yaml(Path(args.config))
     out = Path(args.out or Path(RUNS_DIR) / f"sweep-{Path(args.config).stem}")
     results = run_cells(sweep_cells(spec), out, address=args.address)
-    (out / "sweep.json").write_text(__import__("json").dumps(results, indent=2) + "\n")
+    (out / "sweep.json").write_text(json.dumps(results, indent=2) + "\n")
     for r in results:
         print(r["name"], yaml.safe_dump(r["evaluation"], default_flow_style=True).strip())
     print(f"wrote {out / 'sweep.json'}")

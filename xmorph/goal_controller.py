@@ -27,9 +27,9 @@ import torch
 
 from xmorph.policy import GaussianMLPPolicy, load_policy_module, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
+from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
 from xmorph.runs import Run
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
-from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
 
 
 class SubgoalTask(gym.Wrapper):
@@ -120,7 +120,6 @@ class ControllerConfig(RunConfig):
     eval_episodes: int = 30
     checkpoint_every: int = 10
     torch_threads: int | None = None
-
 
 
 def make_task(cfg: ControllerConfig) -> SubgoalTask:

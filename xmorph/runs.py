@@ -49,7 +49,7 @@ class Run:
             self.config = yaml.safe_load((self.path / "config.yaml").read_text())
         else:
             self.config = dict(config or {})
-            _atomic_write_text(self.path / "config.yaml", yaml.safe_dump(self.config, sort_keys=False))
+            atomic_write_text(self.path / "config.yaml", yaml.safe_dump(self.config, sort_keys=False))
         self._tensorboard = tensorboard
         self._writer = None
         self._csv_columns: list[str] | None = None
@@ -57,7 +57,7 @@ class Run:
     def update_config(self, config: dict[str, Any]) -> None:
         """Rewrite config.yaml once values resolved at start-up (from the data, say) are known."""
         self.config = dict(config)
-        _atomic_write_text(self.path / "config.yaml", yaml.safe_dump(self.config, sort_keys=False))
+        atomic_write_text(self.path / "config.yaml", yaml.safe_dump(self.config, sort_keys=False))
 
     # ---- metrics ------------------------------------------------------------------------------------------
     def log(self, step: int, **metrics: float) -> None:
@@ -81,7 +81,7 @@ class Run:
     def truncate_metrics(self, last_step: int) -> None:
         """Drop rows logged after `last_step` (a resumed run repeats the iterations after its checkpoint)."""
         rows = [r for r in self.metrics() if r["step"] <= last_step]
-        _atomic_write_text(self.path / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
+        atomic_write_text(self.path / "metrics.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
         columns: list[str] = []
         for r in rows:
             columns += [k for k in r if k not in columns]
@@ -119,7 +119,7 @@ class Run:
     # ---- files --------------------------------------------------------------------------------------------
     def write_json(self, name: str, data: Any) -> Path:
         path = self.path / name
-        _atomic_write_text(path, json.dumps(data, indent=2, default=_plain) + "\n")
+        atomic_write_text(path, json.dumps(data, indent=2, default=_plain) + "\n")
         return path
 
     def save_checkpoint(self, state: dict[str, Any], step: int, keep: int = 3) -> Path:
@@ -158,7 +158,8 @@ def latest_checkpoint(run_path: str | os.PathLike) -> Path | None:
     return steps[-1] if steps else None
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write `text` to `path` through a temporary file, so a crash leaves the old file or the new one, whole."""
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text)
     os.replace(tmp, path)

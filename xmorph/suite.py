@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from xmorph.errors import XmorphError
+from xmorph.runs import atomic_write_text
 
 MISMATCH = {"disabled_ant": "ant", "heavy_ant": "ant", "light_ant": "ant",
             "disabled_swimmer": "swimmer", "heavy_swimmer": "swimmer", "light_swimmer": "swimmer"}
@@ -83,9 +84,7 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
         task.close()
     result = {"name": cell.name, "method": cell.method, "config": cell.config, "evaluation": evaluation}
     run_dir.mkdir(parents=True, exist_ok=True)
-    tmp = done.with_suffix(".tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    os.replace(tmp, done)
+    atomic_write_text(done, json.dumps(result, indent=2) + "\n")
     return result
 
 

@@ -71,7 +71,6 @@ class AdversarialConfig(RunConfig):
     torch_threads: int | None = None
 
 
-
 class Discriminator(nn.Module):
     """Logits of "expert" for transitions (s, a, s'), in the GAIL or the state-only AIRL form."""
 

@@ -17,9 +17,9 @@ import torch
 from xmorph.evaluate import evaluate_policy
 from xmorph.policy import flatten_goal_obs
 from xmorph.registration import make_maze_env
+from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
 from xmorph.runs import Run
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
-from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
 
 
 @dataclass
@@ -37,7 +37,6 @@ class DensePPOConfig(RunConfig):
     eval_episodes: int = 20
     checkpoint_every: int = 25
     torch_threads: int | None = None
-
 
 
 def train_dense_ppo(cfg: DensePPOConfig, run_dir: str | Path, resume: bool = False, progress: bool = True) -> dict:

@@ -52,7 +52,7 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     cls = _algorithm(algorithm)
     if resume and (training / "model.zip").is_file():
         saved = json.loads((training / "state.json").read_text())
-        if {k: saved[k] for k in settings if k != "steps"} != {k: v for k, v in settings.items() if k != "steps"}:
+        if any(saved.get(k) != v for k, v in settings.items() if k != "steps"):  # more steps may be asked for
             raise XmorphError(f"{training} holds a run with other settings {saved}; pick another --out")
         model = cls.load(training / "model.zip", env=env, device="cpu")
         if (training / "replay_buffer.pkl").is_file():

@@ -169,7 +169,6 @@ class SAILConfig(RunConfig):
                                    goal_conditioned=goal_conditioned, policy=policy)
 
 
-
 class SAILTrainer:
     def __init__(self, config: SAILConfig, run: Run):
         self.cfg = config.resolved()
