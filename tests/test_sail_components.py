@@ -214,3 +214,29 @@ def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
     s, c = rng.normal(size=(5, 3)), rng.normal(size=(5, context_dim))
     want = f(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32) if context_dim else None)
     np.testing.assert_allclose(f.numpy_forward()(s, c if context_dim else None), want.numpy(), atol=1e-5)
+
+
+def test_target_kl_stops_the_epochs_of_a_runaway_update():
+    from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, ppo_update
+
+    def update(target_kl):
+        torch.manual_seed(0)
+        ac = ActorCritic(3, 2, hidden=(16,))
+        ac.policy.normalizer.fit(np.random.default_rng(0).standard_normal((100, 3)))
+        n = 512
+        gen = torch.Generator().manual_seed(0)
+        obs = torch.randn(n, 3, generator=gen)
+        with torch.no_grad():
+            mean, log_std = ac.policy(obs)
+            actions = mean + log_std.exp() * torch.randn(n, 2, generator=gen)
+            log_probs = gaussian_log_prob(actions, mean, log_std)
+        batch = Batch(obs=obs, actions=actions, log_probs=log_probs,
+                      advantages=torch.randn(n, generator=gen), returns=torch.zeros(n),
+                      prior_mean=torch.zeros(n, 2), prior_std=torch.ones(n, 2))
+        cfg = PPOConfig(lr=1e-2, epochs=10, minibatch_size=64, kl_coef=0.0, target_kl=target_kl)
+        opt = torch.optim.Adam(ac.parameters(), lr=cfg.lr)
+        return ppo_update(ac, opt, batch, cfg, torch.Generator().manual_seed(1))
+
+    free, limited = update(None), update(0.01)
+    assert free["ppo_epochs"] == 10 and free["approx_kl"] > 0.015  # the large step size does run away
+    assert limited["ppo_epochs"] < 10 and limited["approx_kl"] < free["approx_kl"]

@@ -173,6 +173,33 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     assert metrics["step"] == 2 and np.isfinite(metrics["eval/mean_return"])
     from xmorph.runs import Run
 
-    assert Run(tmp_path / "run", resume=True).config["state_space"] == "full"
+    config = Run(tmp_path / "run", resume=True).config
+    assert config["state_space"] == "full" and config["explore"] == "bc"  # a mismatch body explores by BC
     with pytest.raises(Exception, match="needs demos"):
         SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None).resolved()
+
+
+def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_path):
+    """g of a heavy swimmer learnt from random actions never sees it swim (its init scored 1.6 against the
+    expert's 181, see `SAILConfig.explore`); exploring by a BC policy of the committed swimmer expert's
+    demonstrations does: the explored states move forward at the expert's speed, random ones do not."""
+    from xmorph.demos import collect_demonstrations, save_minari
+    from xmorph.experts.trained import load_expert_policy
+    from xmorph.registration import make_task_env
+    from xmorph.runs import Run
+
+    env = make_task_env("swimmer")
+    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
+                                   progress=False)
+    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
+    speeds = {}
+    for explore in ("random", "bc"):
+        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), seed=0,
+                         explore=explore, explore_steps=1000, inverse_pretrain_updates=5, hidden=(64, 64))
+        trainer = SAILTrainer(cfg, Run(tmp_path / explore, cfg.to_dict(), tensorboard=False))
+        trainer.pretrain_inverse_dynamics()
+        speeds[explore] = float(trainer._explored_states[:, 3].mean())  # x velocity of the tip
+        trainer.task.close()
+    expert_speed = float(np.concatenate([d.states[:, 3] for d in demos]).mean())
+    assert speeds["bc"] > 0.5 * expert_speed > 0.05 and abs(speeds["random"]) < 0.25 * expert_speed, (speeds,
+                                                                                                      expert_speed)

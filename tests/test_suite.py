@@ -19,18 +19,21 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
             "--steps-per-iteration", "256", "--num-demos", "2", "--eval-episodes", "1",
             "--set", "explore_steps=256", "--set", "inverse_pretrain_updates=10", "--set", "pretrain_updates=10",
             "--set", "predictor_epochs=2", "--set", "updates=50", "--set", "hidden=[16]", "--set", "eval_every=100",
-            "--set", "eval_episodes=1"]
+            "--set", "eval_episodes=1", "--set", "ppo.target_kl=0.05", "--num-cpus", "1"]
     code, out, err = cli(*argv)
     assert code == 0, err
     table = json.loads((tmp_path / "suite" / "mismatch.json").read_text())
     rows = {r["method"]: r for r in table["rows"]}
     assert set(rows) == {"sail", "bc"} and table["steps_per_cell"] == 512
+    sail_config = (tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "config.yaml").read_text()
+    assert "target_kl: 0.05" in sail_config and "kl_coef: 1.0" in sail_config
     assert all(np.isfinite(r["mean_return"]) and r["paper_sail_percent_of_expert"] == pytest.approx(102.9, abs=0.1)
                for r in rows.values())
     done = tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "result.json"
     stamp = done.stat().st_mtime_ns
     code, _, err = cli(*argv)
-    assert code == 0, err and done.stat().st_mtime_ns == stamp  # finished cells are kept, not rerun
+    assert code == 0, err
+    assert done.stat().st_mtime_ns == stamp  # finished cells are kept, not rerun
     assert (tmp_path / "suite" / "mismatch.md").read_text().count("light_swimmer") == 2
 
 
@@ -47,3 +50,17 @@ def test_sweep_cells_cover_the_grid():
                          "sigma": [0.1, 0.2]}, "seeds": [0, 1]})
     assert len(cells) == 8 and len({c.name for c in cells}) == 8
     assert cells[0].config == {"expert": "point", "imitator": "point", "beta": 0.01, "sigma": 0.1, "seed": 0}
+
+
+def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
+    """`--set ppo.target_kl=...` reaches every method's PPO without resetting, e.g., GAIL's kl_coef 0."""
+    from xmorph.baselines.adversarial import AdversarialConfig
+    from xmorph.cli import _key_values
+    from xmorph.sail.trainer import SAILConfig
+
+    overrides = _key_values(["ppo.target_kl=0.03", "ppo.lr=1e-4", "beta=0.1"], "--set")
+    assert overrides == {"ppo": {"target_kl": 0.03, "lr": 1e-4}, "beta": 0.1}
+    gail = AdversarialConfig.from_dict({"expert": "swimmer", "imitator": "light_swimmer", **overrides})
+    sail = SAILConfig.from_dict(overrides)
+    assert gail.ppo.kl_coef == 0.0 and gail.ppo.target_kl == 0.03 and gail.ppo.lr == 1e-4
+    assert sail.ppo.kl_coef == 1.0 and sail.ppo.target_kl == 0.03 and sail.beta == 0.1

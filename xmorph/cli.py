@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -112,14 +113,19 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--num-demos", type=int, default=20)
     m.add_argument("--eval-episodes", type=int, default=20)
     m.add_argument("--address", default=None, help="a Ray cluster (default: a local Ray instance)")
+    m.add_argument("--num-cpus", type=int, default=None,
+                   help="cells run at once on the local Ray instance (default: every core)")
     m.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="a config field for every cell, e.g. --set kl_coef=0.5 (repeatable; values are YAML)")
+                   help="a config field for every cell, e.g. --set kl_coef=0.5 or --set ppo.target_kl=0.03 "
+                        "(repeatable; values are YAML)")
     p.set_defaults(func=cmd_suite)
 
     p = sub.add_parser("sweep", help="every combination of a YAML grid, as Ray tasks")
     p.add_argument("config", help="YAML: method, base (config fields), grid (field: [values]), seeds")
     p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<config name>; rerun to resume)")
     p.add_argument("--address", default=None)
+    p.add_argument("--num-cpus", type=int, default=None,
+                   help="cells run at once on the local Ray instance (default: every core)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
@@ -346,23 +352,38 @@ def cmd_suite(args: argparse.Namespace) -> int:
     overrides = _key_values(args.set, "--set")
     table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
                                args.steps_per_iteration, args.num_demos, args.eval_episodes, args.address,
-                               overrides)
+                               overrides, num_cpus=args.num_cpus)
     print((Path(args.out) / "mismatch.md").read_text().rstrip())
     print(f"wrote {Path(args.out) / 'mismatch.md'} and mismatch.json ({len(table['rows'])} rows)")
     return 0
 
 
 def _key_values(items: list[str], flag: str) -> dict[str, Any]:
-    """NAME=VALUE strings as a mapping, the values parsed as YAML (numbers, lists, booleans)."""
+    """NAME=VALUE strings as a mapping, the values parsed as YAML (numbers, lists, booleans); a dotted NAME
+    (``ppo.target_kl``) sets a field of a nested config."""
     from xmorph.errors import XmorphError
 
-    out = {}
+    out: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
             raise XmorphError(f"{flag} {item}: expected NAME=VALUE")
         key, value = item.split("=", 1)
-        out[key] = yaml.safe_load(value)
+        *parents, name = key.split(".")
+        node = out
+        for parent in parents:
+            node = node.setdefault(parent, {})
+            if not isinstance(node, dict):
+                raise XmorphError(f"{flag} {item}: {parent} is set to a value and also has fields")
+        node[name] = _yaml_value(value)
     return out
+
+
+def _yaml_value(text: str) -> Any:
+    """`text` parsed as YAML, except that a number YAML 1.1 leaves a string (``1e-4``, no dot) is a float."""
+    value = yaml.safe_load(text)
+    if isinstance(value, str) and re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+", value.strip()):
+        return float(value)
+    return value
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -371,7 +392,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     spec = read_yaml(Path(args.config))
     out = Path(args.out or Path(RUNS_DIR) / f"sweep-{Path(args.config).stem}")
-    results = run_cells(sweep_cells(spec), out, address=args.address)
+    results = run_cells(sweep_cells(spec), out, address=args.address, num_cpus=args.num_cpus)
     (out / "sweep.json").write_text(json.dumps(results, indent=2) + "\n")
     for r in results:
         print(r["name"], yaml.safe_dump(r["evaluation"], default_flow_style=True).strip())

@@ -181,7 +181,8 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
 def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imitators: list[str] | None = None,
                        methods: list[str] | None = None, seeds: list[int] | None = None, steps: int = 300_000,
                        steps_per_iteration: int = 2048, num_demos: int = 20, eval_episodes: int = 20,
-                       address: str | None = None, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+                       address: str | None = None, overrides: dict[str, Any] | None = None,
+                       num_cpus: int | None = None) -> dict[str, Any]:
     """Record each expert's demonstrations once, run every cell on Ray, write mismatch.md and mismatch.json."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy
@@ -208,7 +209,7 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
             env.close()
         demos[expert] = str(folder)
     cells = mismatch_cells(demos, imitators, methods, seeds, steps, steps_per_iteration, eval_episodes, overrides)
-    results = run_cells(cells, out / "cells", address=address)
+    results = run_cells(cells, out / "cells", address=address, num_cpus=num_cpus)
     markdown, table = mismatch_table(results, expert_returns)
     table.update(steps_per_cell=steps, seeds=seeds, num_demos=num_demos, eval_episodes=eval_episodes,
                  overrides=overrides or {})

@@ -60,6 +60,11 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     kl_coef: float = 1.0
     """lambda in Eq. 7: the weight of KL(pi || prior); 0 switches the prior off."""
+    target_kl: float | None = None
+    """Stop the epochs of an update once the minibatch KL(pi_old || pi) passes 1.5 x this (as Stable-Baselines3
+    does); None runs every epoch. Without it the policy can run away within one update when the reward (a critic
+    or discriminator retrained each iteration) moves: in the light_swimmer suite cells approx_kl reached 1.6 for
+    SAIL and overflowed for GAIL (runs/suite-mismatch-swimmer, session 3)."""
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:
@@ -69,11 +74,12 @@ def config_to_dict(config: Any) -> dict[str, Any]:
 
 def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
     """The inverse of `config_to_dict` for configs holding a `PPOConfig` and tuple fields; unknown keys
-    (from an older version's run folder) are ignored."""
+    (from an older version's run folder) are ignored. A partial ``ppo`` mapping overrides only its fields of
+    the config's own PPO defaults (e.g. GAIL's ``kl_coef=0`` stays when a suite sets ``target_kl``)."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs = {k: v for k, v in data.items() if k in fields}
-    if "ppo" in kwargs:
-        kwargs["ppo"] = PPOConfig(**kwargs["ppo"])
+    if isinstance(kwargs.get("ppo"), dict):
+        kwargs["ppo"] = dataclasses.replace(fields["ppo"].default_factory(), **kwargs["ppo"])
     for name, value in kwargs.items():
         if isinstance(value, list) and isinstance(fields[name].default, tuple):
             kwargs[name] = tuple(value)
@@ -127,13 +133,22 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
     """
     n = len(batch.obs)
     stats = {"policy_loss": 0.0, "value_loss": 0.0, "kl_prior": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
-    count = 0
+    count, epochs_run, kl_passed = 0, 0, False
     for _ in range(cfg.epochs):
+        if kl_passed:
+            break
+        epochs_run += 1
         for idx in torch.randperm(n, generator=gen).split(cfg.minibatch_size):
             obs = batch.obs[idx]
             mean, log_std = ac.policy(obs)
             log_prob = gaussian_log_prob(batch.actions[idx], mean, log_std)
-            ratio = (log_prob - batch.log_probs[idx]).exp()
+            log_ratio = log_prob - batch.log_probs[idx]
+            ratio = log_ratio.exp()
+            with torch.no_grad():
+                approx_kl = float((ratio - 1 - log_ratio).mean())  # Schulman's k3 estimator, always >= 0
+            if update_policy and cfg.target_kl is not None and approx_kl > 1.5 * cfg.target_kl:
+                kl_passed = True
+                break
             adv = batch.advantages[idx]
             adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(idx) > 1 else adv
             surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
@@ -149,7 +164,7 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
                 stats["policy_loss"] += float(policy_loss)
                 stats["value_loss"] += float(value_loss)
                 stats["kl_prior"] += float(kl_prior)
-                stats["approx_kl"] += float((ratio - 1 - ratio.log()).mean())
+                stats["approx_kl"] += approx_kl
                 stats["clip_frac"] += float(((ratio - 1).abs() > cfg.clip).float().mean())
             count += 1
-    return {k: v / max(count, 1) for k, v in stats.items()}
+    return {**{k: v / max(count, 1) for k, v in stats.items()}, "ppo_epochs": float(epochs_run)}

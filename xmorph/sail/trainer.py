@@ -98,7 +98,17 @@ class SAILConfig(RunConfig):
     was good for). Off by default: for the ant, regressing onto its own noisy k-step transitions turns a gait
     learnt by RL into an average of actions."""
     explore_steps: int = 20_000
-    """Env steps of an exploratory policy (random actions held for `explore_hold` steps) for pre-training g."""
+    """Env steps of exploration for pre-training g (see `explore`)."""
+    explore: str = "auto"
+    """How the imitator explores to pre-train g (with a controller as g, it always follows the prior):
+    'random' (Algorithm 1: random actions held for `explore_hold` steps); 'prior' (the first half random; then
+    g is fit and the second half follows the prior g(s, f(s)) with sigma noise, so g also learns the states the
+    prior leads to, which random actions rarely reach: a swimmer that swims); or 'bc' (the authors' code's
+    transfer mode: a behavioural-cloning policy of the demonstrations' actions, with sigma noise; needs a shared
+    action space and expert actions); 'auto': 'bc' for a mismatch body (another body's dynamics, the expert's
+    actions), else 'random'. Measured on the init (prior-pretrained policy, 5 episodes, seed 0): heavy_swimmer
+    1.6 random, 1.0 prior, 132.8 bc (the expert's own policy: 144); light_swimmer -5.4 random, 49.2 prior,
+    43.4 bc (the expert's: 32)."""
     explore_hold: int = 5
     inverse_from_demos: bool = True
     """Also pre-train g on the demonstrations when the expert has the imitator's body (Algorithm 1, line 2)."""
@@ -165,8 +175,13 @@ class SAILConfig(RunConfig):
             raise XmorphError(f"policy must be 'mlp', 'subgoal' or 'auto', got {policy!r}")
         if policy == "subgoal" and not self.controller:
             raise XmorphError("policy 'subgoal' steers the imitator's controller: give a controller")
+        explore = self.explore
+        if explore == "auto":
+            explore = "bc" if space == "full" and self.expert != self.imitator else "random"
+        if explore not in ("random", "prior", "bc"):
+            raise XmorphError(f"explore must be 'random', 'prior', 'bc' or 'auto', got {self.explore!r}")
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
-                                   goal_conditioned=goal_conditioned, policy=policy)
+                                   goal_conditioned=goal_conditioned, policy=policy, explore=explore)
 
 
 class SAILTrainer:
@@ -276,25 +291,52 @@ class SAILTrainer:
         the state predictor's subgoals, with noise), so the transitions are those the maze task will see."""
         cfg = self.cfg
         rng = np.random.default_rng([cfg.seed, 1])
-        behaviour = None
+
+        def noisy(policy):
+            return lambda obs: policy(obs) + cfg.sigma * rng.standard_normal(self.act_dim)
+
         if cfg.controller:
-            prior = self.prior_policy()
+            phases = [(cfg.explore_steps, noisy(self.prior_policy()))]
+        elif cfg.explore == "bc":
+            phases = [(cfg.explore_steps, noisy(self._behavioural_cloning_policy()))]
+        elif cfg.explore == "prior":
+            phases = [(cfg.explore_steps // 2, None), (cfg.explore_steps - cfg.explore_steps // 2, "prior")]
+        else:
+            phases = [(cfg.explore_steps, None)]
+        segments, obs = [], []
+        for steps, behaviour in phases:
+            if behaviour == "prior":  # g from the random half first: the prior needs it
+                self._fit_inverse(segments, rng, with_demos=False)
+                behaviour = noisy(self.prior_policy())
+            new_segments, new_obs = self._explore(steps, rng, behaviour)
+            segments, obs = segments + new_segments, obs + [new_obs]
+            self.pretrain_env_steps += steps
+        self._fit_inverse(segments, rng, with_demos=cfg.expert == cfg.imitator and cfg.inverse_from_demos)
+        self._explored_states = np.concatenate([s[:-1] for s, _ in segments])
+        self._explored_obs = np.concatenate(obs)
 
-            def behaviour(obs: dict[str, np.ndarray]) -> np.ndarray:
-                return prior(obs) + cfg.sigma * rng.standard_normal(self.act_dim)
-
-        segments = self._explore(cfg.explore_steps, rng, behaviour)
-        self.pretrain_env_steps += cfg.explore_steps
+    def _fit_inverse(self, segments: list[tuple[np.ndarray, np.ndarray]], rng: np.random.Generator,
+                     with_demos: bool) -> None:
+        """Fit g's input statistics on the explored states, add the transitions, `inverse_pretrain_updates`."""
+        cfg = self.cfg
         states = [s for s, _ in segments]
         actions = [a for _, a in segments]
-        if cfg.expert == cfg.imitator and cfg.inverse_from_demos:
+        if with_demos:
             states += [d.states for d in self.demos]
             actions += [d.actions for d in self.demos]
         self.inverse.fit_normalizers(np.concatenate(states))
         if self._learns_inverse:
             self.inverse.add(*transitions(states, actions, self.space, cfg.lookahead))
             self.inverse.update(cfg.inverse_pretrain_updates, cfg.inverse_batch, rng)
-        self._explored_states = np.concatenate([s[:-1] for s, _ in segments])
+
+    def _behavioural_cloning_policy(self):
+        """The mean of a BC policy on the demonstrations (`explore='bc'`), as ``policy(obs) -> action``."""
+        from xmorph.baselines.bc import BCConfig, behavioural_cloning
+
+        bc = ActorCritic(self.obs_dim, self.act_dim, hidden=self.cfg.hidden, cell_size=self.cell_size,
+                         goal_input=self.task.goal_input)
+        behavioural_cloning(self.demos, bc, BCConfig(seed=self.cfg.seed))
+        return bc.policy.frozen_act()
 
     def pretrain_state_predictor(self) -> None:
         cfg = self.cfg
@@ -311,9 +353,14 @@ class SAILTrainer:
             self.ac.policy.predictor.load_state_dict(self.predictor.state_dict())
             self.ac.policy.normalizer.fit(self._explored_obs)
             return
-        if cfg.expert == cfg.imitator:
+        if cfg.state_space == "full":  # the expert's states are states of this body too
             obs = np.concatenate([d.policy_inputs() for d in self.demos])
             states = np.concatenate([d.states for d in self.demos])
+            if cfg.expert != cfg.imitator:
+                # A mismatch body (heavier, lighter, disabled) leaves the expert's states at once: the prior
+                # must also hold where this body goes on its own.
+                obs = np.concatenate([obs, self._explored_obs])
+                states = np.concatenate([states, self._explored_states])
         else:  # another body's demonstrations cannot be observed by this policy: use the imitator's own states
             obs, states = self._explored_obs, self._explored_states
         self.ac.policy.normalizer.fit(obs)
@@ -401,8 +448,10 @@ class SAILTrainer:
         return np.random.default_rng(seed), torch.Generator().manual_seed(
             int(np.random.SeedSequence(seed).generate_state(1)[0]))
 
-    def _explore(self, steps: int, rng: np.random.Generator, behaviour=None) -> list[tuple[np.ndarray, np.ndarray]]:
-        """`behaviour(obs)`, or random actions each held for `explore_hold` steps, in the imitator's maze."""
+    def _explore(self, steps: int, rng: np.random.Generator,
+                 behaviour=None) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+        """`behaviour(obs)`, or random actions each held for `explore_hold` steps, in the imitator's task:
+        the (states, actions) of each episode piece, and the policy inputs of every step."""
         segments, states, actions, obs_list = [], [], [], []
         obs, _ = self.env.reset(seed=int(rng.integers(2**31)))
         action = rng.uniform(-1, 1, self.act_dim)
@@ -421,8 +470,7 @@ class SAILTrainer:
                 states, actions = [], []
                 if terminated or truncated:
                     obs, _ = self.env.reset()
-        self._explored_obs = np.array(obs_list)
-        return segments
+        return segments, np.array(obs_list)
 
     def _load_demos(self) -> list[Trajectory]:
         cfg = self.cfg
