@@ -29,6 +29,9 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     assert "target_kl: 0.05" in sail_config and "kl_coef: 1.0" in sail_config
     assert all(np.isfinite(r["mean_return"]) and r["paper_sail_percent_of_expert"] == pytest.approx(102.9, abs=0.1)
                for r in rows.values())
+    as_is = json.loads((tmp_path / "suite" / "expert_as_is" / "light_swimmer.json").read_text())["mean_return"]
+    assert all(r["expert_as_is_return"] == as_is for r in rows.values()) and np.isfinite(as_is)
+    assert "expert as is" in (tmp_path / "suite" / "mismatch.md").read_text()
     done = tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "result.json"
     stamp = done.stat().st_mtime_ns
     code, _, err = cli(*argv)

@@ -156,8 +156,11 @@ def mismatch_cells(demos: dict[str, str], imitators: list[str], methods: list[st
     return cells
 
 
-def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, float]) -> tuple[str, dict]:
-    """Markdown and JSON: mean +- std over seeds of each cell's mean return, percent of the expert, the paper's."""
+def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, float],
+                   expert_as_is: dict[str, float] | None = None) -> tuple[str, dict]:
+    """Markdown and JSON: mean +- std over seeds of each cell's mean return, percent of the expert, the paper's;
+    with `expert_as_is` (imitator -> return), also the expert's own policy run on the imitator's body unchanged:
+    what a user gets without imitation learning."""
     groups: dict[tuple[str, str], list[float]] = {}
     for r in results:
         key = (r["config"]["imitator"], r["method"])
@@ -169,13 +172,33 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
         rows.append({"imitator": imitator, "method": method, "seeds": len(returns),
                      "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
                      "expert_return": expert, "percent_of_expert": 100.0 * float(np.mean(returns)) / expert,
-                     "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert})
-    lines = ["| imitator | method | return (mean +- std over seeds) | % of expert | paper SAIL % |",
-             "| --- | --- | --- | --- | --- |"]
+                     "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert,
+                     **({"expert_as_is_return": expert_as_is[imitator]} if expert_as_is else {})})
+    as_is = bool(expert_as_is)
+    lines = ["| imitator | method | return (mean +- std over seeds) | % of expert | paper SAIL % |"
+             + (" expert as is |" if as_is else ""), "| --- | --- | --- | --- | --- |" + (" --- |" if as_is else "")]
     for r in rows:
         lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
-                     f"({r['seeds']}) | {r['percent_of_expert']:.0f}% | {r['paper_sail_percent_of_expert']:.0f}% |")
+                     f"({r['seeds']}) | {r['percent_of_expert']:.0f}% | {r['paper_sail_percent_of_expert']:.0f}% |"
+                     + (f" {r['expert_as_is_return']:.1f} |" if as_is else ""))
     return "\n".join(lines) + "\n", {"rows": rows}
+
+
+def expert_as_is(expert_zip: str | Path, imitator: str, episodes: int, cache: Path) -> float:
+    """The mean return of the expert's own policy on the imitator's body (no imitation), cached in `cache`."""
+    if cache.is_file():
+        return json.loads(cache.read_text())["mean_return"]
+    from xmorph.experts.trained import load_expert_policy
+    from xmorph.tasks import make_task
+
+    task = make_task(imitator, None)
+    try:
+        evaluation = task.evaluate(load_expert_policy(expert_zip), episodes)
+    finally:
+        task.close()
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(cache, json.dumps(evaluation, indent=2) + "\n")
+    return evaluation["mean_return"]
 
 
 def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imitators: list[str] | None = None,
@@ -183,7 +206,8 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
                        steps_per_iteration: int = 2048, num_demos: int = 20, eval_episodes: int = 20,
                        address: str | None = None, overrides: dict[str, Any] | None = None,
                        num_cpus: int | None = None) -> dict[str, Any]:
-    """Record each expert's demonstrations once, run every cell on Ray, write mismatch.md and mismatch.json."""
+    """Record each expert's demonstrations once, run every cell on Ray, run each expert unchanged on each of its
+    imitators' bodies (the 'expert as is' column), write mismatch.md and mismatch.json."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy
     from xmorph.registration import make_task_env
@@ -210,7 +234,9 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
         demos[expert] = str(folder)
     cells = mismatch_cells(demos, imitators, methods, seeds, steps, steps_per_iteration, eval_episodes, overrides)
     results = run_cells(cells, out / "cells", address=address, num_cpus=num_cpus)
-    markdown, table = mismatch_table(results, expert_returns)
+    as_is = {i: expert_as_is(Path(experts_dir) / MISMATCH[i] / "expert.zip", i, eval_episodes,
+                             out / "expert_as_is" / f"{i}.json") for i in imitators}
+    markdown, table = mismatch_table(results, expert_returns, as_is)
     table.update(steps_per_cell=steps, seeds=seeds, num_demos=num_demos, eval_episodes=eval_episodes,
                  overrides=overrides or {})
     (out / "mismatch.md").write_text(markdown)

@@ -126,6 +126,8 @@ class SAILConfig(RunConfig):
     controller is given)."""
     sigma: float = 0.1
     pretrain_updates: int = 2000
+    pretrain_lr: float = 1e-3
+    """Adam's step size when the policy is pre-trained onto the prior (Section 4.5)."""
 
     # Wasserstein critic (Section 4.3)
     use_wasserstein: bool = True
@@ -366,7 +368,7 @@ class SAILTrainer:
         self.ac.policy.normalizer.fit(obs)
         obs_t = as_tensor(obs)
         target = self.prior.mean(as_tensor(states), self._goals(obs_t))
-        opt = torch.optim.Adam(self.ac.policy.mean.parameters(), lr=1e-3)
+        opt = torch.optim.Adam(self.ac.policy.mean.parameters(), lr=cfg.pretrain_lr)
         gen = torch.Generator().manual_seed(cfg.seed)
         for _ in range(cfg.pretrain_updates):
             idx = torch.randint(len(obs_t), (256,), generator=gen)
