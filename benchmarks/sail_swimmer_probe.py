@@ -61,13 +61,13 @@ def summary(folders: list[Path]) -> list[dict]:
                                  "policy", "torch_threads", "iterations")}
         changed.update({f"ppo.{k}": v for k, v in config["ppo"].items() if defaults["ppo"].get(k) != v})
         rows = [json.loads(line) for line in (folder / "metrics.jsonl").read_text().splitlines()]
-        probe = folder / "probe.json"
-        env_reward = json.loads(probe.read_text())["env_reward"] if probe.is_file() else False
+        probe = json.loads((folder / "probe.json").read_text()) if (folder / "probe.json").is_file() else {}
         out.append({"run": folder.name, "imitator": config["imitator"], "changed": changed,
-                    "reward": "the task's own (PPO check)" if env_reward else "Wasserstein (SAIL)",
+                    "reward": "the task's own (PPO check)" if probe.get("env_reward") else "Wasserstein (SAIL)",
+                    **({"variant": probe["variant"]} if "variant" in probe else {}),
                     "init_return": rows[0].get("init/mean_return"),
                     "eval": [[r["step"], r["eval/mean_return"]] for r in rows if "eval/mean_return" in r],
-                    "wasserstein": [r["wasserstein"] for r in rows[1:]],
+                    "wasserstein": [r.get("wasserstein") for r in rows[1:]],
                     "approx_kl": [r["approx_kl"] for r in rows[1:]],
                     "clip_frac": [r["clip_frac"] for r in rows[1:]]})
     return out
