@@ -43,7 +43,7 @@ def main() -> None:
               f"{info['machine']['cpus']} CPUs: {args.steps} env steps per cell, seeds {args.seeds}, "
               f"{args.eval_episodes} evaluation episodes of the final policy, {args.num_demos} expert "
               f"demonstrations; % of expert is of the committed expert's return (experts/<body>/expert.json); "
-              f"'expert as is' is the expert's own policy run on the imitator's body. {args.note}\n\n")
+              f"'expert as is' is the expert's own policy run on the imitator's body.\n\n")
     (RESULTS / f"{args.name}.md").write_text(header + (Path(args.out) / "mismatch.md").read_text())
     print(f"wrote {path} and {RESULTS / f'{args.name}.md'}")
 
