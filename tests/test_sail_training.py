@@ -180,8 +180,8 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
 
 
 def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_path):
-    """g of a heavy swimmer learnt from random actions never sees it swim (its init scored 1.6 against the
-    expert's 181, see `SAILConfig.explore`); exploring by a BC policy of the committed swimmer expert's
+    """g of a heavy swimmer learnt from random actions never sees it swim (its init scores 1.6 against 137.9
+    with BC exploration, see `SAILConfig.explore`); exploring by a BC policy of the committed swimmer expert's
     demonstrations does: the explored states move forward at the expert's speed, random ones do not."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy

@@ -106,9 +106,9 @@ class SAILConfig(RunConfig):
     prior leads to, which random actions rarely reach: a swimmer that swims); or 'bc' (the authors' code's
     transfer mode: a behavioural-cloning policy of the demonstrations' actions, with sigma noise; needs a shared
     action space and expert actions); 'auto': 'bc' for a mismatch body (another body's dynamics, the expert's
-    actions), else 'random'. Measured on the init (prior-pretrained policy, 5 episodes, seed 0): heavy_swimmer
-    1.6 random, 1.0 prior, 132.8 bc (the expert's own policy: 144); light_swimmer -5.4 random, 49.2 prior,
-    43.4 bc (the expert's: 32)."""
+    actions), else 'random'. The init it gives (the prior-pretrained policy, 20 episodes, seed 0; random /
+    prior / bc): heavy_swimmer 1.6 / 29.9 / 137.9, light_swimmer -5.5 / 34.3 / 44.6, disabled_swimmer
+    9.7 / 33.1 / 135.0 (benchmarks/results/mismatch_explore.json)."""
     explore_hold: int = 5
     inverse_from_demos: bool = True
     """Also pre-train g on the demonstrations when the expert has the imitator's body (Algorithm 1, line 2)."""
