@@ -16,6 +16,7 @@ import json
 from pathlib import Path
 
 from benchmarks.common import RESULTS, record_start, write_result
+from xmorph.cli import _key_values
 from xmorph.suite import run_mismatch_suite
 
 
@@ -30,13 +31,16 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=20)
     parser.add_argument("--num-cpus", type=int, default=None)
     parser.add_argument("--address", default=None)
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a config field for every cell, as for `xmorph suite mismatch --set`")
     parser.add_argument("--name", default="mismatch")
     parser.add_argument("--note", default="", help="stored with the result (e.g. where the cells were trained)")
     args = parser.parse_args()
     record_start()
     table = run_mismatch_suite(args.out, imitators=args.imitators, methods=args.methods, seeds=args.seeds,
                                steps=args.steps, num_demos=args.num_demos, eval_episodes=args.eval_episodes,
-                               address=args.address, num_cpus=args.num_cpus)
+                               address=args.address, num_cpus=args.num_cpus,
+                               overrides=_key_values(args.set, "--set"))
     path = write_result(args.name, {"suite_folder": args.out, "note": args.note, **table})
     info = json.loads(path.read_text())
     header = (f"Made by `{info['command']}` at commit {info['commit'][:7]}{' (dirty)' if info['dirty'] else ''} on "
