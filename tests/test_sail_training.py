@@ -175,6 +175,10 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
 
     config = Run(tmp_path / "run", resume=True).config
     assert config["state_space"] == "full" and config["explore"] == "bc"  # a mismatch body explores by BC
+    assert config["sigma"] == 0.3  # and starts from the baselines' policy std, not the paper's 0.1
+    assert SAILConfig(expert="point", imitator="point").resolved().sigma == 0.1
+    chosen = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos="d", sigma=0.2)
+    assert chosen.resolved().sigma == 0.2
     with pytest.raises(Exception, match="needs demos"):
         SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None).resolved()
 

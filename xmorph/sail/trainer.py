@@ -124,7 +124,14 @@ class SAILConfig(RunConfig):
     """'mlp' (the paper: a fresh MLP pre-trained onto the prior), 'subgoal' (a trainable copy of the controller
     steered at f's subgoals, equal to the prior from the start; needs `controller`), or 'auto' (subgoal when a
     controller is given)."""
-    sigma: float = 0.1
+    sigma: float | None = None
+    """Std of the action prior N(g(s, f(s)), sigma^2), and of the policy pre-trained onto it. None: the paper's
+    0.1, except for a mismatch body (another body's dynamics in the full state space): 0.3, the std the
+    baselines' policies start from: at 0.1, PPO's first updates from the pre-trained policy move it by several
+    nats and the heavy swimmer's return collapsed (300k steps, seed 0, heavy / light / disabled swimmer: 25.3 /
+    54.9 / 113.7 with 0.1, 134.0 / 56.9 / 99.4 with 0.3; the last two within their runs' swings;
+    benchmarks/results/mismatch_swimmer{,_sail_sigma03}.md). Across bodies, 0.1 is the shipped controller's
+    own std."""
     pretrain_updates: int = 2000
     pretrain_lr: float = 1e-3
     """Adam's step size when the policy is pre-trained onto the prior (Section 4.5)."""
@@ -177,13 +184,18 @@ class SAILConfig(RunConfig):
             raise XmorphError(f"policy must be 'mlp', 'subgoal' or 'auto', got {policy!r}")
         if policy == "subgoal" and not self.controller:
             raise XmorphError("policy 'subgoal' steers the imitator's controller: give a controller")
+        mismatch_body = space == "full" and self.expert != self.imitator
+        sigma = (0.3 if mismatch_body else 0.1) if self.sigma is None else self.sigma
+        if sigma <= 0:
+            raise XmorphError(f"sigma must be positive, got {sigma}")
         explore = self.explore
         if explore == "auto":
-            explore = "bc" if space == "full" and self.expert != self.imitator else "random"
+            explore = "bc" if mismatch_body else "random"
         if explore not in ("random", "prior", "bc"):
             raise XmorphError(f"explore must be 'random', 'prior', 'bc' or 'auto', got {self.explore!r}")
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
-                                   goal_conditioned=goal_conditioned, policy=policy, explore=explore)
+                                   goal_conditioned=goal_conditioned, policy=policy, explore=explore,
+                                   sigma=sigma)
 
 
 class SAILTrainer:
