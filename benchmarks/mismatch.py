@@ -20,6 +20,17 @@ from xmorph.cli import _key_values
 from xmorph.suite import run_mismatch_suite
 
 
+def learning_curves(cells: Path) -> dict[str, list[list[float]]]:
+    """Per cell with a training run: [iteration, mean evaluation return] from its metrics.jsonl, iteration 0
+    being the pre-trained init, so that a final score can be read against the run's own swings."""
+    curves = {}
+    for metrics in sorted(cells.glob("*/metrics.jsonl")):
+        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+        curves[metrics.parent.name] = [[row["step"], value] for row in rows for key, value in row.items()
+                                       if key in ("init/mean_return", "eval/mean_return")]
+    return curves
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", required=True, help="the suite folder (resumed if it exists)")
@@ -41,7 +52,8 @@ def main() -> None:
                                steps=args.steps, num_demos=args.num_demos, eval_episodes=args.eval_episodes,
                                address=args.address, num_cpus=args.num_cpus,
                                overrides=_key_values(args.set, "--set"))
-    path = write_result(args.name, {"suite_folder": args.out, "note": args.note, **table})
+    path = write_result(args.name, {"suite_folder": args.out, "note": args.note, **table,
+                                    "learning_curves": learning_curves(Path(args.out) / "cells")})
     info = json.loads(path.read_text())
     header = (f"Made by `{info['command']}` at commit {info['commit'][:7]}{' (dirty)' if info['dirty'] else ''} on "
               f"{info['machine']['cpus']} CPUs: {args.steps} env steps per cell, seeds {args.seeds}, "
