@@ -1,12 +1,14 @@
 """Cross-morphology SAIL: an ant crossing the U-maze from point-mass demonstrations (the paper's Section 5.1.2).
 
-    python -m benchmarks.antmaze_sail [--iterations 300] [--seed 0]
+    python -m benchmarks.antmaze_sail [--iterations 300] [--seed 0] [--set FIELD=VALUE ... --name VARIANT]
 
 Trains `xmorph train --expert point --imitator ant` with the shipped ant controller into
 runs/sail-point-ant-s<seed>/ (resuming it if it exists), evaluates the pre-trained policy (the paper's "init")
 and the final one over 100 episodes each, and writes benchmarks/results/antmaze_sail_s<seed>.json and a PNG of the
 learning curve, and the final policy alone (small) as antmaze_sail_s<seed>_policy.pt, so that
 `xmorph evaluate benchmarks/results/antmaze_sail_s<seed>_policy.pt --morphology ant --maze umaze` re-checks it.
+`--set` changes `SAILConfig` fields (as `xmorph suite --set` does); with `--name VARIANT` the run and the files
+are named sail-point-ant-VARIANT-s<seed> and antmaze_sail_VARIANT_s<seed>.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import yaml
 
 import xmorph
 from benchmarks.common import RESULTS, record_start, write_result
-from xmorph.cli import _shipped_controller
+from xmorph.cli import _key_values, _shipped_controller
 from xmorph.evaluate import evaluate_policy
 from xmorph.policy import load_policy, policy_from_entry, save_policy
 from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
@@ -33,13 +35,21 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    parser.add_argument("--name", default=None, help="a variant's name, needed with --set")
     args = parser.parse_args()
+    overrides = _key_values(args.set, "--set")
+    if overrides and not args.name:
+        parser.error("--set needs --name, so that the variant does not overwrite the default's files")
     if args.threads:
         torch.set_num_threads(args.threads)
     record_start()
-    run_dir = Path("runs") / f"sail-point-ant-s{args.seed}"
-    config = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, seed=args.seed,
-                        controller=_shipped_controller("ant"), **CROSS_BODY_SUBGOALS, torch_threads=args.threads)
+    variant = f"{args.name}-" if args.name else ""
+    run_dir = Path("runs") / f"sail-point-ant-{variant}s{args.seed}"
+    config = SAILConfig.from_dict({
+        "expert": "point", "imitator": "ant", "maze": "umaze", "iterations": args.iterations, "seed": args.seed,
+        "controller": _shipped_controller("ant"), **CROSS_BODY_SUBGOALS, "torch_threads": args.threads,
+        **overrides})
     start = time.perf_counter()
     train(config, run_dir, resume=(run_dir / "config.yaml").is_file())
     wall = time.perf_counter() - start
@@ -52,7 +62,7 @@ def main() -> None:
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
               "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
-    name = f"antmaze_sail_s{args.seed}"
+    name = f"antmaze_sail_{variant.replace('-', '_')}s{args.seed}"
     run_config = yaml.safe_load((run_dir / "config.yaml").read_text())  # the run's own, resolved
     result = {"run_dir": str(run_dir), "config": run_config,
               "init": init.to_dict(), "final": final.to_dict(), "sail_env_steps": last["env_steps"],
