@@ -161,25 +161,30 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
     """Markdown and JSON: mean +- std over seeds of each cell's mean return, percent of the expert, the paper's;
     with `expert_as_is` (imitator -> return), also the expert's own policy run on the imitator's body unchanged:
     what a user gets without imitation learning."""
-    groups: dict[tuple[str, str], list[float]] = {}
+    groups: dict[tuple[str, str], list[dict[str, float]]] = {}
     for r in results:
         key = (r["config"]["imitator"], r["method"])
-        groups.setdefault(key, []).append(r["evaluation"]["mean_return"])
+        groups.setdefault(key, []).append(r["evaluation"])
     rows = []
-    for (imitator, method), returns in sorted(groups.items()):
+    for (imitator, method), evaluations in sorted(groups.items()):
+        returns = [e["mean_return"] for e in evaluations]
         expert = expert_returns[MISMATCH[imitator]]
         paper_sail, paper_expert = PAPER[imitator]
         rows.append({"imitator": imitator, "method": method, "seeds": len(returns),
                      "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+                     # an ant that falls ends its episode early: its return says less than its length does
+                     "mean_episode_length": float(np.mean([e["mean_length"] for e in evaluations])),
                      "expert_return": expert, "percent_of_expert": 100.0 * float(np.mean(returns)) / expert,
                      "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert,
                      **({"expert_as_is_return": expert_as_is[imitator]} if expert_as_is else {})})
     as_is = bool(expert_as_is)
-    lines = ["| imitator | method | return (mean +- std over seeds) | % of expert | paper SAIL % |"
-             + (" expert as is |" if as_is else ""), "| --- | --- | --- | --- | --- |" + (" --- |" if as_is else "")]
+    lines = ["| imitator | method | return (mean +- std over seeds) | episode length | % of expert | paper SAIL % |"
+             + (" expert as is |" if as_is else ""),
+             "| --- | --- | --- | --- | --- | --- |" + (" --- |" if as_is else "")]
     for r in rows:
         lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
-                     f"({r['seeds']}) | {r['percent_of_expert']:.0f}% | {r['paper_sail_percent_of_expert']:.0f}% |"
+                     f"({r['seeds']}) | {r['mean_episode_length']:.0f} | {r['percent_of_expert']:.0f}% | "
+                     f"{r['paper_sail_percent_of_expert']:.0f}% |"
                      + (f" {r['expert_as_is_return']:.1f} |" if as_is else ""))
     return "\n".join(lines) + "\n", {"rows": rows}
 
