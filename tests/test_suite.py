@@ -32,6 +32,9 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     as_is = json.loads((tmp_path / "suite" / "expert_as_is" / "light_swimmer.json").read_text())["mean_return"]
     assert all(r["expert_as_is_return"] == as_is for r in rows.values()) and np.isfinite(as_is)
     assert "expert as is" in (tmp_path / "suite" / "mismatch.md").read_text()
+    lengths = {name: json.loads((tmp_path / "suite" / "cells" / f"light_swimmer-{name}-s0" / "result.json")
+                                .read_text())["evaluation"]["mean_length"] for name in rows}
+    assert all(rows[name]["mean_episode_length"] == lengths[name] > 0 for name in rows)
     done = tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "result.json"
     stamp = done.stat().st_mtime_ns
     code, _, err = cli(*argv)
