@@ -70,3 +70,19 @@ def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
     sail = SAILConfig.from_dict(overrides)
     assert gail.ppo.kl_coef == 0.0 and gail.ppo.target_kl == 0.03 and gail.ppo.lr == 1e-4
     assert sail.ppo.kl_coef == 1.0 and sail.ppo.target_kl == 0.03 and sail.beta == 0.1
+
+
+def test_mismatch_summary_targets_need_every_baseline_beaten():
+    from benchmarks.mismatch_summary import targets
+
+    def row(body, method, ret):
+        return {"imitator": body, "method": method, "mean_return": ret, "percent_of_expert": ret,
+                "paper_sail_percent_of_expert": 86.0}
+
+    rows = [row("heavy_swimmer", "sail", 90.0), row("heavy_swimmer", "bc", 50.0), row("heavy_swimmer", "gail", 95.0),
+            row("heavy_swimmer", "airl", 10.0), row("light_swimmer", "sail", 80.0), row("light_swimmer", "bc", 20.0)]
+    heavy, light = targets(rows)
+    assert heavy["reaches_paper_percent"] and not heavy["beats_all_baselines"]
+    assert heavy["best_baseline"] == "gail"
+    # light lacks GAIL and AIRL rows: not counted as beaten
+    assert not light["reaches_paper_percent"] and not light["beats_all_baselines"]
