@@ -27,6 +27,7 @@ def merged_rows(names: list[str]) -> list[dict[str, Any]]:
         for row in result["rows"]:
             rows[(row["imitator"], row["method"])] = {**row, "source": name,
                                                       "steps_per_cell": result["steps_per_cell"],
+                                                      "eval_episodes": result["eval_episodes"],
                                                       "commit": result["commit"][:7]}
     return [rows[key] for key in sorted(rows)]
 
@@ -89,10 +90,12 @@ def main() -> None:
     checks = targets(rows)
     path = write_result(args.name, {"sources": args.results, "rows": rows, "targets": checks})
     info = json.loads(path.read_text())
+    episodes = "/".join(str(n) for n in sorted({r["eval_episodes"] for r in rows}))
     header = (f"Made by `{info['command']}` at commit {info['commit'][:7]} from the committed suite results named "
-              f"in the last column (each holds its cells' command, commit and budget; 20 evaluation episodes of "
-              f"the final policy per cell; seeds per row in parentheses). % of expert is of the committed expert's return; 'expert as "
-              f"is' is the expert's own policy run on the imitator's body.\n\n")
+              f"in the last column (each holds its cells' command, commit and budget); {episodes} evaluation "
+              f"episodes of the final policy per cell, seeds per row in parentheses. % of expert is of the "
+              f"committed expert's return; 'expert as is' is the expert's own policy run on the imitator's body."
+              f"\n\n")
     (RESULTS / f"{args.name}.md").write_text(header + markdown(rows, checks))
     print(f"wrote {path} and {RESULTS / f'{args.name}.md'}")
 
