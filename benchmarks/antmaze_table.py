@@ -2,7 +2,8 @@
 
     python -m benchmarks.antmaze_table
 
-Reads benchmarks/results/antmaze_sail_s*.json, antmaze_baseline_*.json and sail_point_umaze_*_s0.json and
+Reads benchmarks/results/antmaze_sail_s*.json, antmaze_baseline_*.json and sail_point_umaze_*_s0.json (and
+the variants' antmaze_sail_VARIANT_s*.json, a row each with the `--set` they ran with) and
 writes benchmarks/results/antmaze.md and antmaze.json: success over 100 evaluation episodes per seed, the mean
 and standard deviation over seeds, and the environment steps each row used.
 """
@@ -10,6 +11,7 @@ and standard deviation over seeds, and the environment steps each row used.
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 
@@ -28,6 +30,23 @@ def _row(name: str, runs: list[dict], success_of, steps_of, note: str = "") -> d
             "success_per_seed": rates, "success_mean": float(np.mean(rates)),
             "success_std": float(np.std(rates)), "train_env_steps": steps_of(runs[0]), "note": note,
             "commits": sorted({r["commit"][:7] for r in runs})}
+
+
+def _variant_rows() -> list[dict]:
+    """A row per `benchmarks.antmaze_sail --set ... --name VARIANT`, noting the settings it changed."""
+    variants: dict[str, list[dict]] = {}
+    for path in sorted(RESULTS.glob("antmaze_sail_*_s*.json")):
+        match = re.fullmatch(r"antmaze_sail_(.+)_s\d+\.json", path.name)
+        if match:
+            variants.setdefault(match.group(1), []).append(json.loads(path.read_text()))
+    rows = []
+    for name, runs in variants.items():
+        settings = " ".join(re.findall(r"--set (\S+)", runs[0]["command"]))
+        init = np.mean([r["init"]["success_rate"] for r in runs])
+        rows.append(_row(f"SAIL variant {name} (final; init {init:.2f})", runs, lambda r: r["final"]["success_rate"], lambda r: r["sail_env_steps"],
+                         f"`--set {settings}`; flips {np.mean([r['final']['flip_rate'] for r in runs]):.2f}, "
+                         f"goal cell {np.mean([r['final']['goal_cell_rate'] for r in runs]):.2f}"))
+    return rows
 
 
 def main() -> None:
@@ -51,6 +70,7 @@ def main() -> None:
              lambda r: r["final"]["success_rate"], lambda r: r.get("env_steps", r.get("sail_env_steps")),
              "point steps, not ant steps"),
     ]
+    rows += _variant_rows()
     rows = [r for r in rows if r is not None]
     lines = ["| method | success (100 episodes per seed) | seeds | train env steps | note |",
              "| --- | --- | --- | --- | --- |"]
