@@ -43,7 +43,8 @@ def _variant_rows() -> list[dict]:
     for name, runs in variants.items():
         settings = " ".join(re.findall(r"--set (\S+)", runs[0]["command"]))
         init = np.mean([r["init"]["success_rate"] for r in runs])
-        rows.append(_row(f"SAIL variant {name} (final; init {init:.2f})", runs, lambda r: r["final"]["success_rate"], lambda r: r["sail_env_steps"],
+        rows.append(_row(f"SAIL variant {name} (final; init {init:.2f})", runs,
+                         lambda r: r["final"]["success_rate"], lambda r: r["sail_env_steps"],
                          f"`--set {settings}`; flips {np.mean([r['final']['flip_rate'] for r in runs]):.2f}, "
                          f"goal cell {np.mean([r['final']['goal_cell_rate'] for r in runs]):.2f}"))
     return rows
