@@ -4,6 +4,7 @@ prior (the shipped controller following f's subgoals, no RL, i.e. SAIL's init) i
     python -m benchmarks.antmaze_subgoals --seeds 0 1 --pairs 0.35:0.3 0.5:0 [--episodes 100] [--name NAME]
         [--controller PATH]
 
+`final_approach_cells` (optional third field) makes the goal itself the subgoal within that distance of it.
 `subgoal_cells` sets the lookahead k so that the point expert moves that far in k steps; `min_subgoal_cells`
 pushes closer subgoals out to that distance (`xmorph.policy.aim_through`). Each pair trains f with each seed as
 `xmorph train` does and evaluates the init over `--episodes` episodes; writes
@@ -27,9 +28,11 @@ from xmorph.runs import Run
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
 
 
-def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int, controller: str) -> dict:
+def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int, controller: str,
+                 final_approach_cells: float = 0.0) -> dict:
     cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=seed, controller=controller,
-                     subgoal_cells=subgoal_cells, min_subgoal_cells=min_subgoal_cells)
+                     subgoal_cells=subgoal_cells, min_subgoal_cells=min_subgoal_cells,
+                     final_approach_cells=final_approach_cells)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
         trainer.pretrain_state_predictor()
@@ -37,6 +40,7 @@ def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, epis
     result = evaluate_policy(policy, xmorph.make_maze_env("ant", "umaze"), episodes=episodes, progress=False,
                              keep_trajectories=False)
     return {"seed": seed, "subgoal_cells": subgoal_cells, "min_subgoal_cells": min_subgoal_cells,
+            "final_approach_cells": final_approach_cells,
             "lookahead": trainer.cfg.lookahead, "success_rate": result.success_rate,
             "goal_cell_rate": result.goal_cell_rate, "flip_rate": result.flip_rate,
             "mean_steps_to_goal": result.mean_steps_to_goal}
@@ -45,7 +49,7 @@ def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, epis
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--pairs", nargs="+", required=True, help="SUBGOAL_CELLS:MIN_SUBGOAL_CELLS")
+    parser.add_argument("--pairs", nargs="+", required=True, help="SUBGOAL_CELLS:MIN_SUBGOAL_CELLS[:FINAL_APPROACH_CELLS]")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--name", default="antmaze_subgoals")
@@ -54,24 +58,23 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     record_start()
     controller = args.controller or _shipped_controller("ant")
+    summary = []
     rows = []
     for pair in args.pairs:
-        subgoal_cells, min_cells = (float(v) for v in pair.split(":"))
+        subgoal_cells, min_cells, final_approach = ([float(v) for v in pair.split(":")] + [0.0])[:3]
+        rates = []
         for seed in args.seeds:
-            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes, controller))
+            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes, controller, final_approach))
+            rates.append(rows[-1]["success_rate"])
             print(rows[-1], flush=True)
-    summary = []
-    for pair in args.pairs:
-        subgoal_cells, min_cells = (float(v) for v in pair.split(":"))
-        rates = [r["success_rate"] for r in rows
-                 if r["subgoal_cells"] == subgoal_cells and r["min_subgoal_cells"] == min_cells]
         summary.append({"subgoal_cells": subgoal_cells, "min_subgoal_cells": min_cells,
-                        "success_mean": float(np.mean(rates)), "success_std": float(np.std(rates)),
-                        "per_seed": rates})
+                        "final_approach_cells": final_approach, "success_mean": float(np.mean(rates)),
+                        "success_std": float(np.std(rates)), "per_seed": rates})
     path = write_result(args.name, {"controller": controller, "episodes": args.episodes, "rows": rows,
                                     "summary": summary})
     for s in summary:
-        print(f"subgoal {s['subgoal_cells']} min {s['min_subgoal_cells']}: {s['success_mean']:.3f} +- "
+        print(f"subgoal {s['subgoal_cells']} min {s['min_subgoal_cells']} final approach "
+              f"{s['final_approach_cells']}: {s['success_mean']:.3f} +- "
               f"{s['success_std']:.3f} {s['per_seed']}")
     print(f"wrote {path}")
 

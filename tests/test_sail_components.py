@@ -216,6 +216,25 @@ def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
     np.testing.assert_allclose(f.numpy_forward()(s, c if context_dim else None), want.numpy(), atol=1e-5)
 
 
+def test_final_approach_makes_the_goal_the_subgoal_near_it():
+    rng = np.random.default_rng(0)
+    f = StatePredictor(2, hidden=16, latent_dim=8, context_dim=2, final_approach_cells=0.5)
+    paths = [np.cumsum(rng.normal(0, 0.1, (30, 2)), axis=0) for _ in range(3)]
+    f.fit(paths, epochs=2, contexts=[np.repeat(p[-1:], len(p), 0) for p in paths])
+    plain = StatePredictor(**{**f.kwargs, "final_approach_cells": 0.0})
+    plain.load_state_dict(f.state_dict())
+    s = np.array([[0.0, 0.0], [0.0, 0.0]])
+    goal = np.array([[0.3, 0.2], [2.0, 0.0]])  # the first within 0.5 cells, the second not
+    got = f(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(goal, dtype=torch.float32)).numpy()
+    learnt = plain(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(goal, dtype=torch.float32)).numpy()
+    np.testing.assert_allclose(got[0], goal[0], atol=1e-6)
+    np.testing.assert_allclose(got[1], learnt[1], atol=1e-6)
+    assert not np.allclose(learnt[0], goal[0], atol=1e-3)  # the rule, not f, put the subgoal on the goal
+    np.testing.assert_allclose(f.numpy_forward()(s, goal), got, atol=1e-5)
+    with pytest.raises(ValueError, match="goal space"):
+        StatePredictor(3, context_dim=2, final_approach_cells=0.5)
+
+
 def test_target_kl_stops_the_epochs_of_a_runaway_update():
     from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, ppo_update
 

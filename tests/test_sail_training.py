@@ -181,6 +181,8 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     assert chosen.resolved().sigma == 0.2
     with pytest.raises(Exception, match="needs demos"):
         SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None).resolved()
+    with pytest.raises(Exception, match="final_approach_cells needs the goal space"):
+        SAILConfig(expert="point", imitator="point", final_approach_cells=0.5).resolved()  # full state space
 
 
 def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_path):

@@ -83,6 +83,9 @@ class SAILConfig(RunConfig):
     """Across bodies: subgoals closer than this (cells) are pushed out to it along their direction before the
     controller sees them, so the body walks through a close subgoal (the maze goal at the end) instead of slowing
     down short of it (`xmorph.policy.aim_through`). 0 hands the controller f's subgoals as they are."""
+    final_approach_cells: float = 0.0
+    """Within this many cells of the goal, the subgoal is the goal itself rather than f's proposal (goal space and
+    a goal-conditioned f only; see `xmorph.sail.vae`). 0 always follows f."""
     residual: bool = True
     goal_conditioned: bool | None = None
     """Condition f on the task's goal, f(s, goal). None: yes in the goal space (another body's subgoals must lead
@@ -193,6 +196,8 @@ class SAILConfig(RunConfig):
             explore = "bc" if mismatch_body else "random"
         if explore not in ("random", "prior", "bc"):
             raise XmorphError(f"explore must be 'random', 'prior', 'bc' or 'auto', got {self.explore!r}")
+        if self.final_approach_cells and not (space == "goal" and goal_conditioned):
+            raise XmorphError("final_approach_cells needs the goal space and a goal-conditioned predictor")
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
                                    goal_conditioned=goal_conditioned, policy=policy, explore=explore,
                                    sigma=sigma)
@@ -221,7 +226,8 @@ class SAILTrainer:
         self.expert_states = np.concatenate([self._expert_sail_states(d) for d in self.demos])
         self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta,
                                         lookahead=cfg.lookahead, residual=cfg.residual,
-                                        context_dim=2 if cfg.goal_conditioned else 0)
+                                        context_dim=2 if cfg.goal_conditioned else 0,
+                                        final_approach_cells=cfg.final_approach_cells)
         if cfg.controller:
             from xmorph.goal_controller import load_controller
 

@@ -13,6 +13,10 @@ Two choices beyond the paper, both switchable:
 - ``context_dim > 0`` conditions the prediction on the task's goal, f(s, goal). The maze goal moves from episode
   to episode (gymnasium-robotics adds up to a quarter cell of noise): an unconditioned predictor can only lead to
   the average goal, which a body with a 0.11-cell success radius (the ant) then misses.
+- ``final_approach_cells=r`` (goal-conditioned, goal-space predictors only): within r of the goal the prediction
+  is the goal itself. Off the expert's states the learnt f is an extrapolation, and in the goal's cell the ant
+  is off them: it enters where the point did not and wandered there for 100-200 steps, walking away from the goal
+  as often as toward it, until it ran out of time (the evaluations of benchmarks/results/antmaze_sail_s0).
 """
 
 from __future__ import annotations
@@ -47,12 +51,18 @@ def _contexts(contexts: Sequence[np.ndarray] | None, trajectories: Sequence[np.n
 
 class StatePredictor(nn.Module):
     def __init__(self, state_dim: int, kind: str = "vae", beta: float = 0.05, hidden: int = 128,
-                 latent_dim: int = 128, lookahead: int = 1, residual: bool = True, context_dim: int = 0):
+                 latent_dim: int = 128, lookahead: int = 1, residual: bool = True, context_dim: int = 0,
+                 final_approach_cells: float = 0.0):
         super().__init__()
         if kind not in ("vae", "mlp"):
             raise ValueError(f"state predictor kind must be 'vae' or 'mlp', got {kind!r}")
+        if final_approach_cells and context_dim != state_dim:
+            raise ValueError("final_approach_cells needs a goal-conditioned predictor on the goal space "
+                             f"(context_dim == state_dim), got context_dim={context_dim}, state_dim={state_dim}")
         self.kwargs = {"state_dim": state_dim, "kind": kind, "beta": beta, "hidden": hidden, "latent_dim": latent_dim,
-                       "lookahead": lookahead, "residual": residual, "context_dim": context_dim}
+                       "lookahead": lookahead, "residual": residual, "context_dim": context_dim,
+                       "final_approach_cells": final_approach_cells}
+        self.final_approach_cells = final_approach_cells
         self.kind, self.beta, self.lookahead, self.residual = kind, beta, lookahead, residual
         self.context_dim, self.latent_dim = context_dim, latent_dim
         self.normalizer = Normalizer(state_dim)
@@ -98,7 +108,11 @@ class StatePredictor(nn.Module):
         """The predicted state k steps ahead, in the units of `s` (given the goal, if goal-conditioned)."""
         x = self.normalizer(s)
         pred, _ = self._out(x, context, sample=False)
-        return self.normalizer.inverse(x + self.delta_norm.inverse(pred) if self.residual else pred)
+        pred = self.normalizer.inverse(x + self.delta_norm.inverse(pred) if self.residual else pred)
+        if self.final_approach_cells:
+            near = (context - s).norm(dim=-1, keepdim=True) < self.final_approach_cells
+            pred = torch.where(near, context.to(pred.dtype), pred)
+        return pred
 
     def numpy_forward(self):
         """A frozen numpy copy of `forward` for one state at a time: ``f(s, context) -> prediction``."""
@@ -110,12 +124,16 @@ class StatePredictor(nn.Module):
         else:  # the latent mean only: the encoder's log-variance half is not needed at inference
             encoder, decoder = numpy_mlp(self.encoder, outputs=self.latent_dim), numpy_mlp(self.decoder)
             net = lambda x: decoder(encoder(x))  # noqa: E731
-        residual, conditioned = self.residual, self.context_dim > 0
+        residual, conditioned, final_approach = self.residual, self.context_dim > 0, self.final_approach_cells
 
         def forward(s: np.ndarray, context: np.ndarray | None = None) -> np.ndarray:
             x = normalize(s)
             pred = net(np.concatenate([x, context_of(context)], axis=-1) if conditioned else x)
-            return denormalize(x + delta(pred) if residual else pred)
+            pred = denormalize(x + delta(pred) if residual else pred)
+            if final_approach:
+                near = np.linalg.norm(context - s, axis=-1, keepdims=True) < final_approach
+                pred = np.where(near, context, pred)
+            return pred
 
         return forward
 
