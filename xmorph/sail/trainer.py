@@ -43,10 +43,12 @@ from xmorph.sail.vae import StatePredictor
 from xmorph.tasks import expert_demonstrations, make_task
 
 
-CROSS_BODY_SUBGOALS = {"subgoal_cells": 0.4, "min_subgoal_cells": 0.3}
+CROSS_BODY_SUBGOALS = {"subgoal_cells": 0.4, "min_subgoal_cells": 0.4, "final_approach_cells": 0.5}
 """How another body with a controller follows the expert's goal-space path (what `xmorph train` and the antmaze
-benchmarks use): subgoals 0.4 cells ahead of the expert whatever its control rate, and aimed through once closer
-than 0.3 cells. Chosen on the ant's init in the U-maze (benchmarks/results/antmaze_subgoals.json)."""
+benchmarks use): subgoals 0.4 cells ahead of the expert whatever its control rate, aimed through once closer
+than 0.4 cells, and the goal itself as the subgoal within 0.5 cells of it. Chosen on the ant's init in the U-maze,
+3 seeds x 100 episodes: 0.75 (0.78, 0.77, 0.70) with these against 0.67 with aiming through at 0.3 and no final
+approach, 0.71 at 0.4 without it (benchmarks/results/antmaze_subgoals*.json)."""
 
 
 @dataclass
