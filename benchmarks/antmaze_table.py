@@ -43,10 +43,13 @@ def _variant_rows() -> list[dict]:
     for name, runs in variants.items():
         settings = " ".join(re.findall(r"--set (\S+)", runs[0]["command"]))
         init = np.mean([r["init"]["success_rate"] for r in runs])
+        config = runs[0]["config"]  # the run's resolved config: the subgoal settings of its time
         rows.append(_row(f"SAIL variant {name} (final; init {init:.2f})", runs,
                          lambda r: r["final"]["success_rate"], lambda r: r["sail_env_steps"],
-                         f"`--set {settings}`; flips {np.mean([r['final']['flip_rate'] for r in runs]):.2f}, "
-                         f"goal cell {np.mean([r['final']['goal_cell_rate'] for r in runs]):.2f}"))
+                         f"`--set {settings}` with subgoals aimed through at {config['min_subgoal_cells']} cells "
+                         f"and a final approach of {config.get('final_approach_cells', 0.0)}; flips "
+                         f"{np.mean([r['final']['flip_rate'] for r in runs]):.2f}, goal cell "
+                         f"{np.mean([r['final']['goal_cell_rate'] for r in runs]):.2f}"))
     return rows
 
 
