@@ -70,8 +70,8 @@ def markdown(rows: list[dict[str, Any]], checks: list[dict[str, Any]]) -> str:
               "| --- | --- | --- | --- | --- | --- |"]
     for c in checks:
         best = f"{c['best_baseline']} {c['best_baseline_return']:.1f}" if c["best_baseline"] else "-"
-        lines.append(f"| {c['imitator']} | {c['sail_percent_of_expert']:.0f}% | "
-                     f"{c['paper_sail_percent_of_expert']:.0f}% | {'yes' if c['reaches_paper_percent'] else 'no'} "
+        lines.append(f"| {c['imitator']} | {c['sail_percent_of_expert']:.1f}% | "
+                     f"{c['paper_sail_percent_of_expert']:.1f}% | {'yes' if c['reaches_paper_percent'] else 'no'} "
                      f"| {best} | {'yes' if c['beats_all_baselines'] else 'no'} |")
     reached = sum(c["reaches_paper_percent"] for c in checks)
     beats = sum(c["beats_all_baselines"] for c in checks)
