@@ -49,7 +49,8 @@ def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, epis
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
-    parser.add_argument("--pairs", nargs="+", required=True, help="SUBGOAL_CELLS:MIN_SUBGOAL_CELLS[:FINAL_APPROACH_CELLS]")
+    parser.add_argument("--pairs", nargs="+", required=True,
+                        help="SUBGOAL_CELLS:MIN_SUBGOAL_CELLS[:FINAL_APPROACH_CELLS]")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--name", default="antmaze_subgoals")
