@@ -148,6 +148,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--min-log-std", type=float, default=None, help="floor of the policy's log-std")
     t.add_argument("--reach-radius", type=float, default=0.15,
                    help="a subgoal counts as reached within this many cells (default 0.15)")
+    t.add_argument("--ctrl-cost", type=float, default=0.01,
+                   help="reward's control cost per step, times |a|^2 (default 0.01)")
+    t.add_argument("--flip-penalty", type=float, default=2.0,
+                   help="reward's penalty when the body flips, which also ends the episode (default 2)")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
     e.add_argument("--episodes", type=int, default=100)
@@ -435,7 +439,8 @@ def cmd_controller(args: argparse.Namespace) -> int:
         cfg = ControllerConfig(morphology=args.morphology, maze=args.maze, steps=args.steps, seed=args.seed,
                                torch_threads=args.threads, init_from=args.init_from,
                                subgoal_min=args.subgoal_min, subgoal_max=args.subgoal_max,
-                               min_log_std=args.min_log_std, reach_radius=args.reach_radius)
+                               min_log_std=args.min_log_std, reach_radius=args.reach_radius,
+                               ctrl_cost=args.ctrl_cost, flip_penalty=args.flip_penalty)
         run_dir = Path(args.runs_dir) / (args.name or default_run_name("controller", args.morphology))
         print(f"training the {args.morphology} controller for {args.steps} steps; run folder {run_dir}")
         train_controller(cfg, run_dir)
@@ -478,6 +483,10 @@ def _controller_command(cfg) -> str:
         cmd += f" --min-log-std {cfg.min_log_std}"
     if cfg.reach_radius != 0.15:
         cmd += f" --reach-radius {cfg.reach_radius}"
+    if cfg.ctrl_cost != 0.01:
+        cmd += f" --ctrl-cost {cfg.ctrl_cost}"
+    if cfg.flip_penalty != 2.0:
+        cmd += f" --flip-penalty {cfg.flip_penalty}"
     return cmd
 
 
