@@ -53,12 +53,10 @@ def train_on_env_reward(run: Run, cfg: EnvRewardConfig, env, ac: ActorCritic,
     under eval/; `postfix` names the one shown on the progress bar."""
     optimizer = torch.optim.Adam(ac.parameters(), lr=cfg.ppo.lr)
     iteration, env_steps = 0, 0
-    state = run.load_checkpoint() if resume else None
+    parts = {"actor_critic": ac, "optimizer": optimizer}
+    state = run.load_training_state(parts) if resume else None
     if state is not None:
-        ac.load_state_dict(state["actor_critic"])
-        optimizer.load_state_dict(state["optimizer"])
         iteration, env_steps = state["iteration"], state["env_steps"]
-        run.truncate_metrics(iteration)
     else:
         start()
     total = max(1, cfg.steps // cfg.steps_per_iteration)
@@ -81,9 +79,8 @@ def train_on_env_reward(run: Run, cfg: EnvRewardConfig, env, ac: ActorCritic,
             metrics.update({f"eval/{k}": v for k, v in evaluate().items() if v is not None})
         run.log(iteration, **metrics)
         if iteration % cfg.checkpoint_every == 0 or iteration == total:
-            run.save_checkpoint({"policy": policy_entry(ac.policy), "actor_critic": ac.state_dict(),
-                                 "optimizer": optimizer.state_dict(), "iteration": iteration,
-                                 "env_steps": env_steps}, step=iteration)
+            run.save_training_state(iteration, parts, policy=policy_entry(ac.policy), iteration=iteration,
+                                    env_steps=env_steps)
         bar.update(1)
         bar.set_postfix(reward=f"{metrics['reward_per_step']:.3f}", **{postfix: metrics.get(f"eval/{postfix}", "-")})
     bar.close()

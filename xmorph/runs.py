@@ -19,13 +19,22 @@ import json
 import os
 import re
 import shutil
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import torch
 import yaml
 
 from xmorph.errors import XmorphError
+
+
+class Stateful(Protocol):
+    """Anything torch-style that checkpoints itself: modules, optimizers, replay buffers."""
+
+    def state_dict(self) -> dict[str, Any]: ...
+
+    def load_state_dict(self, state: dict[str, Any]) -> Any: ...
 
 
 def default_run_name(*parts: str) -> str:
@@ -143,6 +152,22 @@ class Run:
     def load_checkpoint(self) -> dict[str, Any] | None:
         path = latest_checkpoint(self.path)
         return None if path is None else torch.load(path, map_location="cpu", weights_only=False)
+
+    def save_training_state(self, step: int, parts: Mapping[str, Stateful], **values: Any) -> Path:
+        """Checkpoint a trainer: each part's state_dict under its name, beside plain `values` (counters, the
+        policy's entry for `xmorph evaluate`)."""
+        return self.save_checkpoint({**{name: part.state_dict() for name, part in parts.items()}, **values}, step)
+
+    def load_training_state(self, parts: Mapping[str, Stateful]) -> dict[str, Any] | None:
+        """Load the latest checkpoint into `parts` and drop the metrics logged after it (they will be logged
+        again); returns the checkpoint for its plain values, or None when there is none."""
+        state = self.load_checkpoint()
+        if state is None:
+            return None
+        for name, part in parts.items():
+            part.load_state_dict(state[name])
+        self.truncate_metrics(state["step"])
+        return state
 
     def close(self) -> None:
         if self._writer is not None:

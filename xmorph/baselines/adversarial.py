@@ -31,7 +31,7 @@ from tqdm.auto import tqdm
 from xmorph.baselines.bc import BCConfig, behavioural_cloning
 from xmorph.errors import XmorphError
 from xmorph.policy import policy_entry
-from xmorph.runs import Run
+from xmorph.runs import Run, Stateful
 from xmorph.sail.nets import Normalizer, as_tensor, mlp
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update
 from xmorph.sail.rollout import collect, ppo_batch
@@ -211,23 +211,19 @@ class AdversarialTrainer:
     def evaluate(self) -> dict[str, Any]:
         return self.task.evaluate(self.ac.policy.frozen_act(), self.cfg.eval_episodes)
 
+    def _parts(self) -> dict[str, Stateful]:
+        return {"actor_critic": self.ac, "optimizer": self.optimizer, "discriminator": self.disc,
+                "disc_optimizer": self.disc_optimizer}
+
     def save(self) -> Path:
-        return self.run.save_checkpoint({
-            "policy": policy_entry(self.ac.policy), "actor_critic": self.ac.state_dict(),
-            "optimizer": self.optimizer.state_dict(), "discriminator": self.disc.state_dict(),
-            "disc_optimizer": self.disc_optimizer.state_dict(), "iteration": self.iteration,
-            "env_steps": self.env_steps}, step=self.iteration)
+        return self.run.save_training_state(self.iteration, self._parts(), policy=policy_entry(self.ac.policy),
+                                            iteration=self.iteration, env_steps=self.env_steps)
 
     def load(self) -> bool:
-        state = self.run.load_checkpoint()
+        state = self.run.load_training_state(self._parts())
         if state is None:
             return False
-        self.ac.load_state_dict(state["actor_critic"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.disc.load_state_dict(state["discriminator"])
-        self.disc_optimizer.load_state_dict(state["disc_optimizer"])
         self.iteration, self.env_steps = state["iteration"], state["env_steps"]
-        self.run.truncate_metrics(self.iteration)
         return True
 
 

@@ -30,18 +30,17 @@ from tqdm.auto import tqdm
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.policy import policy_entry, save_policy
-from xmorph.runs import Run
+from xmorph.runs import Run, Stateful
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, ppo_update
-from xmorph.sail.rollout import Rollout, collect, ppo_batch
 from xmorph.sail.prior import ActionPrior
+from xmorph.sail.rollout import Rollout, collect, ppo_batch
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
 from xmorph.tasks import expert_demonstrations, make_task
-
 
 CROSS_BODY_SUBGOALS = {"subgoal_cells": 0.4, "min_subgoal_cells": 0.4, "final_approach_cells": 0.5}
 """How another body with a controller follows the expert's goal-space path (what `xmorph train` and the antmaze
@@ -506,40 +505,24 @@ class SAILTrainer:
         self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - start
 
     # ---- checkpoints ----------------------------------------------------------------------------------------
+    def _parts(self) -> dict[str, Stateful]:
+        return {"actor_critic": self.ac, "optimizer": self.optimizer, "predictor": self.predictor,
+                "inverse": self.inverse, "inverse_optimizer": self.inverse.optimizer,
+                "inverse_replay": self.inverse.replay, "critic": self.critic,
+                "critic_optimizer": self.critic.optimizer}
+
     def save(self) -> Path:
-        state = {
-            "policy": policy_entry(self.ac.policy),
-            "actor_critic": self.ac.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "predictor": self.predictor.state_dict(),
-            "inverse": self.inverse.state_dict(),
-            "inverse_optimizer": self.inverse.optimizer.state_dict(),
-            "inverse_replay": self.inverse.replay.state_dict(),
-            "critic": self.critic.state_dict(),
-            "critic_optimizer": self.critic.optimizer.state_dict(),
-            "iteration": self.iteration,
-            "env_steps": self.env_steps,
-            "pretrain_env_steps": self.pretrain_env_steps,
-            "timings": self.timings,
-        }
-        return self.run.save_checkpoint(state, step=self.iteration)
+        return self.run.save_training_state(self.iteration, self._parts(), policy=policy_entry(self.ac.policy),
+                                            iteration=self.iteration, env_steps=self.env_steps,
+                                            pretrain_env_steps=self.pretrain_env_steps, timings=self.timings)
 
     def load(self) -> bool:
-        state = self.run.load_checkpoint()
+        state = self.run.load_training_state(self._parts())
         if state is None:
             return False
-        self.ac.load_state_dict(state["actor_critic"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.predictor.load_state_dict(state["predictor"])
-        self.inverse.load_state_dict(state["inverse"])
-        self.inverse.optimizer.load_state_dict(state["inverse_optimizer"])
-        self.inverse.replay.load_state_dict(state["inverse_replay"])
-        self.critic.load_state_dict(state["critic"])
-        self.critic.optimizer.load_state_dict(state["critic_optimizer"])
         self.iteration, self.env_steps = state["iteration"], state["env_steps"]
         self.pretrain_env_steps = state["pretrain_env_steps"]
-        self.timings = dict(state.get("timings", {}))
-        self.run.truncate_metrics(self.iteration)
+        self.timings = dict(state["timings"])
         return True
 
 
