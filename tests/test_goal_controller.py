@@ -75,3 +75,25 @@ def test_subgoals_in_a_maze_are_in_line_of_sight():
         obs, _ = task.reset(seed=seed)
         here, goal = obs["achieved_goal"] / task.cell, obs["desired_goal"] / task.cell
         assert all(maze.is_free(maze.cell_of(here + t * (goal - here))) for t in np.linspace(0, 1, 21))
+
+
+def test_controller_command_line_round_trips_flags_and_set_fields():
+    """The `made_by` line shipped beside a controller rebuilds the config it was trained with, PPO settings
+    given by --set included; a field the config lacks is refused."""
+    import shlex
+
+    import pytest
+
+    from xmorph.cli import _controller_command, _controller_config, build_parser
+    from xmorph.errors import XmorphError
+
+    def parsed(command: str) -> ControllerConfig:
+        return _controller_config(build_parser().parse_args(shlex.split(command)[1:]))
+
+    cfg = parsed("xmorph controller train --morphology ant --steps 1000 --seed 4 --maze medium --subgoal-min 0.3 "
+                 "--min-log-std -2.3 --ctrl-cost 0.003 --set ppo.target_kl=0.02 --set alive_bonus=0.1")
+    assert (cfg.ctrl_cost, cfg.ppo.target_kl, cfg.alive_bonus, cfg.ppo.kl_coef) == (0.003, 0.02, 0.1, 0.0)
+    assert parsed(_controller_command(cfg)) == cfg
+    assert parsed(_controller_command(ControllerConfig())) == ControllerConfig()
+    with pytest.raises(XmorphError, match="ppo.bogus|not a field"):
+        parsed("xmorph controller train --set ppo.bogus=1")

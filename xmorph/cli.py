@@ -152,6 +152,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reward's control cost per step, times |a|^2 (default 0.01)")
     t.add_argument("--flip-penalty", type=float, default=2.0,
                    help="reward's penalty when the body flips, which also ends the episode (default 2)")
+    t.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="any other config field, e.g. --set ppo.target_kl=0.02 (repeatable; values are YAML)")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
     e.add_argument("--episodes", type=int, default=100)
@@ -383,6 +385,23 @@ def _key_values(items: list[str], flag: str) -> dict[str, Any]:
     return out
 
 
+def _config_with(cls: type, fields: dict[str, Any], overrides: dict[str, Any]) -> Any:
+    """A run config from the command's `fields` and `--set` `overrides` (a partial ``ppo`` mapping sets only its
+    fields); a name the config does not have is an error, not silently dropped."""
+    import dataclasses
+
+    from xmorph.errors import XmorphError
+    from xmorph.sail.ppo import PPOConfig, config_from_dict
+
+    known = {f.name for f in dataclasses.fields(cls)}
+    for key, value in overrides.items():
+        names = {f.name for f in dataclasses.fields(PPOConfig)} if key == "ppo" else None
+        if key not in known or (names is not None and not (isinstance(value, dict) and set(value) <= names)):
+            raise XmorphError(f"--set {key}: not a field of {cls.__name__}; known: {', '.join(sorted(known))} "
+                              f"(ppo.FIELD for {', '.join(f.name for f in dataclasses.fields(PPOConfig))})")
+    return config_from_dict(cls, {**fields, **overrides})
+
+
 def _yaml_value(text: str) -> Any:
     """`text` parsed as YAML, except that a number YAML 1.1 leaves a string (``1e-4``, no dot) is a float."""
     value = yaml.safe_load(text)
@@ -436,11 +455,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
         xmorph.get_maze(args.maze)
         if args.init_from and not Path(args.init_from).is_file():
             raise XmorphError(f"--init-from {args.init_from}: no such file")
-        cfg = ControllerConfig(morphology=args.morphology, maze=args.maze, steps=args.steps, seed=args.seed,
-                               torch_threads=args.threads, init_from=args.init_from,
-                               subgoal_min=args.subgoal_min, subgoal_max=args.subgoal_max,
-                               min_log_std=args.min_log_std, reach_radius=args.reach_radius,
-                               ctrl_cost=args.ctrl_cost, flip_penalty=args.flip_penalty)
+        cfg = _controller_config(args)
         run_dir = Path(args.runs_dir) / (args.name or default_run_name("controller", args.morphology))
         print(f"training the {args.morphology} controller for {args.steps} steps; run folder {run_dir}")
         train_controller(cfg, run_dir)
@@ -470,23 +485,38 @@ def cmd_controller(args: argparse.Namespace) -> int:
     return 0
 
 
+def _controller_config(args: argparse.Namespace):
+    """The ControllerConfig an `xmorph controller train` command line asks for."""
+    from xmorph.goal_controller import ControllerConfig
+
+    fields = {name: getattr(args, name) for name in _CONTROLLER_FLAGS}
+    return _config_with(ControllerConfig, {**fields, "torch_threads": args.threads}, _key_values(args.set, "--set"))
+
+
+_CONTROLLER_FLAGS = ("morphology", "steps", "seed", "maze", "init_from", "subgoal_min", "subgoal_max",
+                     "min_log_std", "reach_radius", "ctrl_cost", "flip_penalty")
+
+
 def _controller_command(cfg) -> str:
-    """The `xmorph controller train` command line that reproduces a controller config."""
+    """The `xmorph controller train` command line that reproduces a controller config: a flag for each field
+    off its default that has one, ``--set`` for the rest (PPO settings included)."""
+    import dataclasses
+
+    from xmorph.goal_controller import ControllerConfig
+
+    default = ControllerConfig()
     cmd = f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} --seed {cfg.seed}"
-    if cfg.maze != "arena":
-        cmd += f" --maze {cfg.maze}"
-    if cfg.init_from:
-        cmd += f" --init-from {cfg.init_from}"
-    if (cfg.subgoal_min, cfg.subgoal_max) != (0.25, 1.0):
-        cmd += f" --subgoal-min {cfg.subgoal_min} --subgoal-max {cfg.subgoal_max}"
-    if cfg.min_log_std is not None:
-        cmd += f" --min-log-std {cfg.min_log_std}"
-    if cfg.reach_radius != 0.15:
-        cmd += f" --reach-radius {cfg.reach_radius}"
-    if cfg.ctrl_cost != 0.01:
-        cmd += f" --ctrl-cost {cfg.ctrl_cost}"
-    if cfg.flip_penalty != 2.0:
-        cmd += f" --flip-penalty {cfg.flip_penalty}"
+    for name in _CONTROLLER_FLAGS[3:]:  # morphology, steps and seed are always given
+        if getattr(cfg, name) != getattr(default, name):
+            cmd += f" --{name.replace('_', '-')} {getattr(cfg, name)}"
+    for field in dataclasses.fields(cfg):
+        if field.name in _CONTROLLER_FLAGS or field.name in ("torch_threads", "ppo"):
+            continue
+        if getattr(cfg, field.name) != getattr(default, field.name):
+            cmd += f" --set {field.name}={getattr(cfg, field.name)}"
+    for field in dataclasses.fields(cfg.ppo):
+        if getattr(cfg.ppo, field.name) != getattr(default.ppo, field.name):
+            cmd += f" --set ppo.{field.name}={getattr(cfg.ppo, field.name)}"
     return cmd
 
 
