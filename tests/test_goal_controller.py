@@ -97,3 +97,4 @@ def test_controller_command_line_round_trips_flags_and_set_fields():
     assert parsed(_controller_command(ControllerConfig())) == ControllerConfig()
     with pytest.raises(XmorphError, match="ppo.bogus|not a field"):
         parsed("xmorph controller train --set ppo.bogus=1")
+

@@ -152,12 +152,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reward's control cost per step, times |a|^2 (default 0.01)")
     t.add_argument("--flip-penalty", type=float, default=2.0,
                    help="reward's penalty when the body flips, which also ends the episode (default 2)")
+    t.add_argument("--task", choices=("reach", "path"), default="reach",
+                   help="reach: subgoals to reach, one after another; path: a subgoal kept ahead along a path "
+                        "with turns, as SAIL's subgoals are (default: reach)")
     t.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="any other config field, e.g. --set ppo.target_kl=0.02 (repeatable; values are YAML)")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
     e.add_argument("--episodes", type=int, default=100)
     e.add_argument("--distance", type=float, default=1.0, help="subgoal distance in cells (default: 1)")
+    e.add_argument("--walks", action="store_true",
+                   help="measure path following instead: --episodes walks of --steps steps along random paths, "
+                        "the subgoal 0.45 cells ahead (as SAIL's are); fall rate and speed")
+    e.add_argument("--steps", type=int, default=600, help="steps per walk (default 600)")
+    e.add_argument("--maze", default=None, help="where to measure (default: the run's maze, or the open arena)")
     e.add_argument("--ship", metavar="FOLDER", default=None,
                    help="also write controller.pt and controller.json (with the measured accuracy) to FOLDER")
     p.set_defaults(func=cmd_controller)
@@ -442,15 +450,17 @@ def cmd_expert(args: argparse.Namespace) -> int:
 
 def cmd_controller(args: argparse.Namespace) -> int:
     from xmorph.errors import XmorphError
-    from xmorph.goal_controller import ControllerConfig, load_controller, reach_accuracy, ship, train_controller
+    import dataclasses
+
+    import xmorph
+    from xmorph.goal_controller import (ControllerConfig, load_controller, path_following, reach_accuracy, ship,
+                                        train_controller)
     from xmorph.runs import Run, default_run_name, latest_checkpoint
 
     if args.action == "train":
         if args.resume:
             train_controller(ControllerConfig(), args.resume, resume=True)
             return 0
-        import xmorph
-
         xmorph.get_morphology(args.morphology)
         xmorph.get_maze(args.maze)
         if args.init_from and not Path(args.init_from).is_file():
@@ -470,16 +480,24 @@ def cmd_controller(args: argparse.Namespace) -> int:
     policy = load_controller(path)
     cfg = (ControllerConfig.from_dict(Run(run_dir, resume=True, tensorboard=False).config)
            if run_dir is not None and (run_dir / "config.yaml").is_file() else ControllerConfig())
-    result = reach_accuracy(policy, cfg, episodes=args.episodes, distance=args.distance)
+    if args.maze:
+        xmorph.get_maze(args.maze)
+    where = dataclasses.replace(cfg, maze=args.maze or cfg.maze)
+    if args.walks:
+        result = path_following(policy, where, episodes=args.episodes, steps=args.steps)
+        measured = f"--walks --steps {args.steps}"
+    else:
+        result = reach_accuracy(policy, where, episodes=args.episodes, distance=args.distance)
+        measured = f"--distance {args.distance}"
     print(yaml.safe_dump(result, sort_keys=False).rstrip())
     if args.ship:
         import torch
 
         blob = torch.load(path, map_location="cpu", weights_only=False)
-        info = {"reach_accuracy": result, "trained_env_steps": blob.get("env_steps"), "source": str(path),
-                "made_by": _controller_command(cfg),
-                "measured_by": f"xmorph controller evaluate {args.path} --episodes {args.episodes} "
-                               f"--distance {args.distance}"}
+        info = {"path_following" if args.walks else "reach_accuracy": result,
+                "trained_env_steps": blob.get("env_steps"), "source": str(path), "made_by": _controller_command(cfg),
+                "measured_by": f"xmorph controller evaluate {args.path} --episodes {args.episodes} {measured}"
+                               + (f" --maze {args.maze}" if args.maze else "")}
         out = ship(policy, cfg, args.ship, info)
         print(f"wrote {out} and {Path(args.ship) / 'controller.json'}")
     return 0
@@ -493,7 +511,7 @@ def _controller_config(args: argparse.Namespace):
     return _config_with(ControllerConfig, {**fields, "torch_threads": args.threads}, _key_values(args.set, "--set"))
 
 
-_CONTROLLER_FLAGS = ("morphology", "steps", "seed", "maze", "init_from", "subgoal_min", "subgoal_max",
+_CONTROLLER_FLAGS = ("morphology", "steps", "seed", "maze", "task", "init_from", "subgoal_min", "subgoal_max",
                      "min_log_std", "reach_radius", "ctrl_cost", "flip_penalty")
 
 

@@ -11,6 +11,11 @@ reached (and a new subgoal is drawn from there), a small bonus per upright step,
 penalty when the body flips, which also ends the episode. The policy sees the body's observation and the
 relative subgoal vector in cells. Subgoals lie in line of sight, so the same task also trains among walls
 (`maze='medium'`: the ant's third stage).
+
+`PathTask` (``task='path'``) trains what SAIL asks of the controller: following a subgoal that stays a fixed
+distance ahead along a path with turns (a state predictor's subgoals lie about 0.4 cells ahead of the body and
+are never reached), paid for progress along the path. `path_following` measures it: falls and speed over long
+walks.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from xmorph.errors import XmorphError
 from xmorph.policy import GaussianMLPPolicy, load_policy_module, relative_goal_obs, save_policy
 from xmorph.registration import make_maze_env
 from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
@@ -52,15 +58,12 @@ class SubgoalTask(gym.Wrapper):
         """A subgoal `subgoal_min`..`subgoal_max` cells away, in line of sight on free floor: every point of the
         way there is 0.2 cells clear of walls, so that in a maze with walls (not only the open arena) every
         subgoal can be walked to straight, as a state predictor's subgoals along a corridor can."""
-        maze = self.maze_env.maze_spec
         here = position / self.cell
-        margins = ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))
         for _ in range(100):
             angle = self.np_random.uniform(0, 2 * np.pi)
             r = self.np_random.uniform(self.subgoal_min, self.subgoal_max)
             goal = here + r * np.array([np.cos(angle), np.sin(angle)])
-            way = [here + t * (goal - here) for t in np.linspace(0.25, 1.0, 4)]
-            if all(maze.is_free(maze.cell_of(p + d)) for p in way for d in margins):
+            if in_line_of_sight(self.maze_env.maze_spec, here, goal):
                 break
         self.subgoal = goal * self.cell
         self._distance = float(np.linalg.norm(goal - here))
@@ -90,6 +93,104 @@ class SubgoalTask(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
+def in_line_of_sight(maze, a: np.ndarray, b: np.ndarray) -> bool:
+    """Every point of the way from `a` to `b` (cells) is 0.2 cells clear of walls."""
+    margins = ((0.2, 0), (-0.2, 0), (0, 0.2), (0, -0.2))
+    way = [a + t * (b - a) for t in np.linspace(0.25, 1.0, 4)]
+    return all(maze.is_free(maze.cell_of(p + d)) for p in way for d in margins)
+
+
+class PathTask(gym.Wrapper):
+    """Follow a random path with turns: ``desired_goal`` is the point `ahead` cells further along the path than
+    the body's projection on it (drawn per episode from `ahead_min`..`ahead_max`), so it is never reached, as
+    a state predictor's subgoals are not. Segments are `segment_min`..`segment_max` cells long, each turning
+    at most `turn_max` degrees from the last, in line of sight among the maze's walls (a dead end turns back).
+    Reward = progress along the path (cells) times `progress_scale`, the alive bonus, the control cost and the
+    flip penalty of `SubgoalTask`."""
+
+    def __init__(self, env: gym.Env, ahead_min: float = 0.35, ahead_max: float = 0.5, segment_min: float = 0.5,
+                 segment_max: float = 1.5, turn_max: float = 90.0, progress_scale: float = 10.0,
+                 ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05):
+        super().__init__(env)
+        self.maze_env = env.unwrapped
+        self.cell = self.maze_env.cell_size
+        self.ahead_min, self.ahead_max = ahead_min, ahead_max
+        self.segment_min, self.segment_max, self.turn_max = segment_min, segment_max, turn_max
+        self.progress_scale, self.ctrl_cost = progress_scale, ctrl_cost
+        self.flip_penalty, self.alive_bonus = flip_penalty, alive_bonus
+        self.waypoints: list[np.ndarray] = []
+        self._lengths: list[float] = []
+        self.ahead, self.progress, self._segment = 0.0, 0.0, 0
+        self._heading = 0.0
+
+    def _extend(self) -> None:
+        """Append a waypoint: a turn of at most `turn_max` degrees in line of sight; any direction after 50
+        failed draws; back the way it came if none is clear."""
+        last = self.waypoints[-1]
+        for attempt in range(100):
+            turn = self.turn_max if attempt < 50 else 180.0
+            angle = self._heading + np.radians(self.np_random.uniform(-turn, turn))
+            length = self.np_random.uniform(self.segment_min, self.segment_max)
+            point = last + length * np.array([np.cos(angle), np.sin(angle)])
+            if in_line_of_sight(self.maze_env.maze_spec, last, point):
+                break
+        else:
+            if len(self.waypoints) > 1:
+                point, angle = self.waypoints[-2], self._heading + np.pi
+        self.waypoints.append(point)
+        self._lengths.append(float(np.linalg.norm(point - last)))
+        self._heading = float(angle)
+
+    def _point_at(self, arc: float) -> np.ndarray:
+        """The path's point `arc` cells from its start (extending the path as needed)."""
+        i = self._segment
+        left = arc - sum(self._lengths[:i])
+        while True:
+            while i >= len(self._lengths):
+                self._extend()
+            if left <= self._lengths[i]:
+                a, b = self.waypoints[i], self.waypoints[i + 1]
+                return a + (b - a) * (left / self._lengths[i] if self._lengths[i] > 0 else 0.0)
+            left -= self._lengths[i]
+            i += 1
+
+    def _project(self, here: np.ndarray) -> float:
+        """Arc length of the body's projection on the current segment; moves on to the next segment once past
+        this one's end (never back)."""
+        while True:
+            while self._segment >= len(self._lengths):
+                self._extend()
+            a, b = self.waypoints[self._segment], self.waypoints[self._segment + 1]
+            length = self._lengths[self._segment]
+            t = float((here - a) @ (b - a)) / length ** 2 if length > 0 else 1.0
+            if t < 1.0:
+                return sum(self._lengths[:self._segment]) + max(t, 0.0) * length
+            self._segment += 1
+
+    def _subgoal(self) -> np.ndarray:
+        return self._point_at(self.progress + self.ahead) * self.cell
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.waypoints, self._lengths = [obs["achieved_goal"] / self.cell], []
+        self._heading = float(self.np_random.uniform(0, 2 * np.pi))
+        self.ahead = float(self.np_random.uniform(self.ahead_min, self.ahead_max))
+        self._segment, self.progress = 0, 0.0
+        obs["desired_goal"] = self._subgoal()
+        return obs, info
+
+    def step(self, action):
+        obs, _, terminated, truncated, info = self.env.step(action)
+        progress = self._project(obs["achieved_goal"] / self.cell)
+        reward = (self.progress_scale * (progress - self.progress) + self.alive_bonus
+                  - self.ctrl_cost * float(np.square(action).sum()))
+        self.progress = progress
+        if info["flipped"]:
+            reward -= self.flip_penalty
+        obs["desired_goal"] = self._subgoal()
+        return obs, reward, terminated, truncated, {**info, "path_progress": progress}
+
+
 @dataclass
 class ControllerConfig(RunConfig):
     morphology: str = "ant"
@@ -106,6 +207,15 @@ class ControllerConfig(RunConfig):
     flip_penalty: float = 2.0
     alive_bonus: float = 0.05
     """Per step upright: without it a body paying control costs would rather flip and end the episode."""
+    task: str = "reach"
+    """'reach' (`SubgoalTask`: subgoals to reach, then a new one) or 'path' (`PathTask`: a subgoal kept
+    `ahead_min`..`ahead_max` cells ahead along a path of `segment_min`..`segment_max`-cell segments turning up
+    to `turn_max` degrees; the other fields of the reward are shared)."""
+    ahead_min: float = 0.35
+    ahead_max: float = 0.5
+    segment_min: float = 0.5
+    segment_max: float = 1.5
+    turn_max: float = 90.0
     hidden: tuple[int, ...] = (256, 256)
     init_log_std: float = -0.5
     min_log_std: float | None = None
@@ -122,8 +232,13 @@ class ControllerConfig(RunConfig):
     torch_threads: int | None = None
 
 
-def make_task(cfg: ControllerConfig) -> SubgoalTask:
+def make_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
     env = make_maze_env(cfg.morphology, cfg.maze, continuing_task=True)
+    if cfg.task == "path":
+        return PathTask(env, cfg.ahead_min, cfg.ahead_max, cfg.segment_min, cfg.segment_max, cfg.turn_max,
+                        cfg.progress_scale, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus)
+    if cfg.task != "reach":
+        raise XmorphError(f"controller task {cfg.task!r}: expected 'reach' or 'path'")
     return SubgoalTask(env, cfg.subgoal_min, cfg.subgoal_max, cfg.reach_radius, cfg.progress_scale,
                        cfg.reach_bonus, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus)
 
@@ -151,6 +266,28 @@ def reach_accuracy(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: i
     return {"reach_rate": reached / episodes, "mean_steps": float(np.mean(steps)) if steps else None,
             "flip_rate": flips / episodes, "subgoal_distance_cells": distance, "max_steps": max_steps,
             "mean_final_distance_unreached": float(np.mean(final)) if final else None}
+
+
+def path_following(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: int = 10, steps: int = 600,
+                   ahead: float = 0.45, seed: int = 20_000) -> dict[str, float]:
+    """Long walks along `PathTask`'s random paths with the subgoal `ahead` cells ahead (what SAIL's subgoals
+    ask): the fraction of walks that end in a fall, and the speed along the path (cells per step)."""
+    env = make_task(dataclasses.replace(cfg, task="path", ahead_min=ahead, ahead_max=ahead))
+    falls, speeds = 0, []
+    act = policy.frozen_act()
+    for k in range(episodes):
+        obs, _ = env.reset(seed=seed + k)
+        walked = 0
+        while walked < steps:
+            obs, _, terminated, truncated, info = env.step(act(obs))
+            walked += 1
+            if terminated or truncated:
+                falls += int(info["flipped"])
+                break
+        speeds.append(env.progress / walked)
+    env.close()
+    return {"fall_rate": falls / episodes, "cells_per_step": float(np.mean(speeds)), "steps": steps,
+            "ahead_cells": ahead, "turn_max": cfg.turn_max, "maze": cfg.maze}
 
 
 def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = False,
@@ -181,12 +318,19 @@ def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = 
                 "policy_std": float(ac.policy.log_std.exp().mean().detach())}
 
     train_on_env_reward(run, cfg, env, ac, inputs_of, resume=resume, start=start,
-                        evaluate=lambda: reach_accuracy(ac.policy, cfg, cfg.eval_episodes),
-                        label=f"{cfg.morphology} controller", postfix="reach_rate",
+                        evaluate=lambda: evaluation(ac.policy, cfg), label=f"{cfg.morphology} controller",
+                        postfix="fall_rate" if cfg.task == "path" else "reach_rate",
                         rollout_metrics=rollout_metrics, progress=progress)
     run.close()
     env.close()
     return ac.policy
+
+
+def evaluation(policy: GaussianMLPPolicy, cfg: ControllerConfig) -> dict[str, float]:
+    """The task's own measure: `path_following` (a third of `eval_episodes` long walks) or `reach_accuracy`."""
+    if cfg.task == "path":
+        return path_following(policy, cfg, max(1, cfg.eval_episodes // 3))
+    return reach_accuracy(policy, cfg, cfg.eval_episodes)
 
 
 def _warm_start(ac: ActorCritic, path: str | Path) -> None:
