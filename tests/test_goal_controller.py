@@ -1,7 +1,8 @@
 import numpy as np
 
 import xmorph
-from xmorph.goal_controller import ControllerConfig, SubgoalTask, load_controller, reach_accuracy, train_controller
+from xmorph.goal_controller import (ControllerConfig, PathTask, SubgoalTask, in_line_of_sight, load_controller,
+                                   path_following, reach_accuracy, train_controller)
 from xmorph.policy import relative_goal_obs
 
 
@@ -98,3 +99,50 @@ def test_controller_command_line_round_trips_flags_and_set_fields():
     with pytest.raises(XmorphError, match="ppo.bogus|not a field"):
         parsed("xmorph controller train --set ppo.bogus=1")
 
+
+
+class _Chaser:
+    """A point mass steered straight at its subgoal: a stand-in for a trained controller."""
+
+    def __init__(self, cell: float):
+        self.cell = cell
+
+    def frozen_act(self):
+        return lambda obs: np.clip(5 * (obs["desired_goal"] - obs["achieved_goal"]) / self.cell, -1, 1)
+
+
+def test_path_task_keeps_the_subgoal_ahead_along_a_clear_path_and_pays_progress():
+    """Among the medium maze's walls: every segment of the path is in line of sight, the subgoal is `ahead`
+    cells further along it than the body, following it is paid and walking away is not."""
+    task = PathTask(xmorph.make_maze_env("point", "medium", continuing_task=True), 0.45, 0.45)
+    act = _Chaser(task.cell).frozen_act()
+    obs, _ = task.reset(seed=1)
+    rewards = []
+    for _ in range(200):
+        ahead = task._point_at(task.progress + 0.45) * task.cell
+        np.testing.assert_allclose(obs["desired_goal"], ahead)
+        obs, reward, terminated, truncated, info = task.step(act(obs))
+        rewards.append(reward)
+        assert info["path_progress"] == task.progress
+    assert task.progress > 3.0 and sum(rewards) > 10 * task.progress - 1e-6
+    maze = task.maze_env.maze_spec
+    assert len(task.waypoints) > 4
+    assert all(in_line_of_sight(maze, a, b) for a, b in zip(task.waypoints, task.waypoints[1:]))
+    np.testing.assert_allclose(task._lengths, np.linalg.norm(np.diff(task.waypoints, axis=0), axis=1))
+
+    obs, _ = task.reset(seed=1)
+    away = [task.step(-act(obs))[1] for _ in range(10)]
+    assert task.progress == 0.0 and sum(away) <= 10 * 0.05 + 1e-6  # no progress: at most the alive bonus
+
+
+def test_path_following_measures_falls_and_speed(tmp_path, cli):
+    cfg = ControllerConfig(morphology="point", maze="medium")
+    result = path_following(_Chaser(1.0), cfg, episodes=2, steps=100)
+    assert result["fall_rate"] == 0.0 and result["cells_per_step"] > 0.01
+    train_controller(ControllerConfig(morphology="point", task="path", steps=512, steps_per_iteration=512,
+                                      eval_episodes=3, hidden=(16,)), tmp_path / "p", progress=False)
+    rows = [r for r in (tmp_path / "p" / "metrics.jsonl").read_text().splitlines() if "eval/fall_rate" in r]
+    assert len(rows) == 1
+    code, out, err = cli("controller", "evaluate", str(tmp_path / "p"), "--walks", "--episodes", "2", "--steps",
+                         "50", "--maze", "arena")
+    assert code == 0 and "fall_rate" in out and "maze: arena" in out, err
