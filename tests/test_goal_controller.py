@@ -146,3 +146,22 @@ def test_path_following_measures_falls_and_speed(tmp_path, cli):
     code, out, err = cli("controller", "evaluate", str(tmp_path / "p"), "--walks", "--episodes", "2", "--steps",
                          "50", "--maze", "arena")
     assert code == 0 and "fall_rate" in out and "maze: arena" in out, err
+
+
+def test_a_path_with_an_end_stops_its_subgoal_there_and_pays_reaching_it():
+    task = PathTask(xmorph.make_maze_env("point", "medium", continuing_task=True), 0.45, 0.45, path_cells=1.0)
+    act = _Chaser(task.cell).frozen_act()
+    obs, _ = task.reset(seed=2)
+    waited = 0
+    for _ in range(300):
+        length = sum(task._lengths)
+        if task._complete and task.progress > length - 0.45:
+            np.testing.assert_allclose(obs["desired_goal"], task.waypoints[-1] * task.cell)  # waits at the end
+            waited += 1
+        obs, reward, _, _, info = task.step(act(obs))
+        if info["paths_done"]:
+            break
+    assert info["paths_done"] == 1 and waited > 0 and 0.5 - 1e-9 <= length <= 1.5 + 1e-9
+    assert reward > 1.0 - 0.1  # the reach bonus, less at most a step's control cost
+    np.testing.assert_allclose(task.waypoints[0], obs["achieved_goal"] / task.cell)  # a new path from here
+    assert task.progress == 0.0

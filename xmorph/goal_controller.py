@@ -106,11 +106,14 @@ class PathTask(gym.Wrapper):
     a state predictor's subgoals are not. Segments are `segment_min`..`segment_max` cells long, each turning
     at most `turn_max` degrees from the last, in line of sight among the maze's walls (a dead end turns back).
     Reward = progress along the path (cells) times `progress_scale`, the alive bonus, the control cost and the
-    flip penalty of `SubgoalTask`."""
+    flip penalty of `SubgoalTask`. With `path_cells` a path ends after half to 1.5 times that many cells: the
+    subgoal stops at its end, as SAIL's does at the goal, and reaching it (within `reach_radius`) pays
+    `reach_bonus` and starts a new path there."""
 
     def __init__(self, env: gym.Env, ahead_min: float = 0.35, ahead_max: float = 0.5, segment_min: float = 0.5,
                  segment_max: float = 1.5, turn_max: float = 90.0, progress_scale: float = 10.0,
-                 ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05):
+                 ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05,
+                 path_cells: float | None = None, reach_radius: float = 0.15, reach_bonus: float = 1.0):
         super().__init__(env)
         self.maze_env = env.unwrapped
         self.cell = self.maze_env.cell_size
@@ -118,19 +121,25 @@ class PathTask(gym.Wrapper):
         self.segment_min, self.segment_max, self.turn_max = segment_min, segment_max, turn_max
         self.progress_scale, self.ctrl_cost = progress_scale, ctrl_cost
         self.flip_penalty, self.alive_bonus = flip_penalty, alive_bonus
+        self.path_cells, self.reach_radius, self.reach_bonus = path_cells, reach_radius, reach_bonus
+        self._end = np.inf
         self.waypoints: list[np.ndarray] = []
         self._lengths: list[float] = []
-        self.ahead, self.progress, self._segment = 0.0, 0.0, 0
+        self.ahead, self.progress, self._segment, self.reached = 0.0, 0.0, 0, 0
         self._heading = 0.0
+
+    @property
+    def _complete(self) -> bool:
+        return sum(self._lengths) >= self._end - 1e-9
 
     def _extend(self) -> None:
         """Append a waypoint: a turn of at most `turn_max` degrees in line of sight; any direction after 50
-        failed draws; back the way it came if none is clear."""
+        failed draws; back the way it came if none is clear. The last segment stops at the path's end."""
         last = self.waypoints[-1]
         for attempt in range(100):
             turn = self.turn_max if attempt < 50 else 180.0
             angle = self._heading + np.radians(self.np_random.uniform(-turn, turn))
-            length = self.np_random.uniform(self.segment_min, self.segment_max)
+            length = min(self.np_random.uniform(self.segment_min, self.segment_max), self._end - sum(self._lengths))
             point = last + length * np.array([np.cos(angle), np.sin(angle)])
             if in_line_of_sight(self.maze_env.maze_spec, last, point):
                 break
@@ -147,6 +156,8 @@ class PathTask(gym.Wrapper):
         left = arc - sum(self._lengths[:i])
         while True:
             while i >= len(self._lengths):
+                if self._complete:
+                    return self.waypoints[-1]
                 self._extend()
             if left <= self._lengths[i]:
                 a, b = self.waypoints[i], self.waypoints[i + 1]
@@ -159,6 +170,8 @@ class PathTask(gym.Wrapper):
         this one's end (never back)."""
         while True:
             while self._segment >= len(self._lengths):
+                if self._complete:
+                    return sum(self._lengths)
                 self._extend()
             a, b = self.waypoints[self._segment], self.waypoints[self._segment + 1]
             length = self._lengths[self._segment]
@@ -170,12 +183,17 @@ class PathTask(gym.Wrapper):
     def _subgoal(self) -> np.ndarray:
         return self._point_at(self.progress + self.ahead) * self.cell
 
+    def _new_path(self, here: np.ndarray, heading: float) -> None:
+        self.waypoints, self._lengths = [here], []
+        self._heading, self._segment, self.progress = heading, 0, 0.0
+        if self.path_cells is not None:
+            self._end = float(self.np_random.uniform(0.5, 1.5) * self.path_cells)
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
-        self.waypoints, self._lengths = [obs["achieved_goal"] / self.cell], []
-        self._heading = float(self.np_random.uniform(0, 2 * np.pi))
+        self._new_path(obs["achieved_goal"] / self.cell, float(self.np_random.uniform(0, 2 * np.pi)))
         self.ahead = float(self.np_random.uniform(self.ahead_min, self.ahead_max))
-        self._segment, self.progress = 0, 0.0
+        self.reached = 0
         obs["desired_goal"] = self._subgoal()
         return obs, info
 
@@ -185,10 +203,15 @@ class PathTask(gym.Wrapper):
         reward = (self.progress_scale * (progress - self.progress) + self.alive_bonus
                   - self.ctrl_cost * float(np.square(action).sum()))
         self.progress = progress
+        here = obs["achieved_goal"] / self.cell
+        if self._complete and np.linalg.norm(here - self.waypoints[-1]) < self.reach_radius:
+            reward += self.reach_bonus
+            self.reached += 1
+            self._new_path(here, self._heading)
         if info["flipped"]:
             reward -= self.flip_penalty
         obs["desired_goal"] = self._subgoal()
-        return obs, reward, terminated, truncated, {**info, "path_progress": progress}
+        return obs, reward, terminated, truncated, {**info, "path_progress": progress, "paths_done": self.reached}
 
 
 @dataclass
@@ -216,6 +239,9 @@ class ControllerConfig(RunConfig):
     segment_min: float = 0.5
     segment_max: float = 1.5
     turn_max: float = 90.0
+    path_cells: float | None = None
+    """Paths end (after half to 1.5 times this many cells) and their end is to be reached, as SAIL's goal;
+    None: endless paths."""
     hidden: tuple[int, ...] = (256, 256)
     init_log_std: float = -0.5
     min_log_std: float | None = None
@@ -236,7 +262,8 @@ def make_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
     env = make_maze_env(cfg.morphology, cfg.maze, continuing_task=True)
     if cfg.task == "path":
         return PathTask(env, cfg.ahead_min, cfg.ahead_max, cfg.segment_min, cfg.segment_max, cfg.turn_max,
-                        cfg.progress_scale, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus)
+                        cfg.progress_scale, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus, cfg.path_cells,
+                        cfg.reach_radius, cfg.reach_bonus)
     if cfg.task != "reach":
         raise XmorphError(f"controller task {cfg.task!r}: expected 'reach' or 'path'")
     return SubgoalTask(env, cfg.subgoal_min, cfg.subgoal_max, cfg.reach_radius, cfg.progress_scale,
@@ -272,7 +299,7 @@ def path_following(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: i
                    ahead: float = 0.45, seed: int = 20_000) -> dict[str, float]:
     """Long walks along `PathTask`'s random paths with the subgoal `ahead` cells ahead (what SAIL's subgoals
     ask): the fraction of walks that end in a fall, and the speed along the path (cells per step)."""
-    env = make_task(dataclasses.replace(cfg, task="path", ahead_min=ahead, ahead_max=ahead))
+    env = make_task(dataclasses.replace(cfg, task="path", ahead_min=ahead, ahead_max=ahead, path_cells=None))
     falls, speeds = 0, []
     act = policy.frozen_act()
     for k in range(episodes):
