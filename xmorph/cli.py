@@ -166,6 +166,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "the subgoal 0.45 cells ahead (as SAIL's are); fall rate and speed")
     e.add_argument("--steps", type=int, default=600, help="steps per walk (default 600)")
     e.add_argument("--maze", default=None, help="where to measure (default: the run's maze, or the open arena)")
+    e.add_argument("--gain", type=float, default=None,
+                   help="measure (and ship) the controller acting at this gain on its actions (default: its own)")
     e.add_argument("--ship", metavar="FOLDER", default=None,
                    help="also write controller.pt and controller.json (with the measured accuracy) to FOLDER")
     p.set_defaults(func=cmd_controller)
@@ -480,6 +482,10 @@ def cmd_controller(args: argparse.Namespace) -> int:
     policy = load_controller(path)
     cfg = (ControllerConfig.from_dict(Run(run_dir, resume=True, tensorboard=False).config)
            if run_dir is not None and (run_dir / "config.yaml").is_file() else ControllerConfig())
+    if args.gain is not None:
+        if args.gain <= 0:
+            raise XmorphError(f"--gain {args.gain}: must be positive")
+        policy.with_gain(args.gain)
     if args.maze:
         xmorph.get_maze(args.maze)
     where = dataclasses.replace(cfg, maze=args.maze or cfg.maze)
@@ -496,8 +502,10 @@ def cmd_controller(args: argparse.Namespace) -> int:
         blob = torch.load(path, map_location="cpu", weights_only=False)
         info = {"path_following" if args.walks else "reach_accuracy": result,
                 "trained_env_steps": blob.get("env_steps"), "source": str(path), "made_by": _controller_command(cfg),
+                "action_gain": policy.action_gain,
                 "measured_by": f"xmorph controller evaluate {args.path} --episodes {args.episodes} {measured}"
-                               + (f" --maze {args.maze}" if args.maze else "")}
+                               + (f" --maze {args.maze}" if args.maze else "")
+                               + (f" --gain {args.gain}" if args.gain is not None else "")}
         out = ship(policy, cfg, args.ship, info)
         print(f"wrote {out} and {Path(args.ship) / 'controller.json'}")
     return 0

@@ -366,7 +366,9 @@ def _warm_start(ac: ActorCritic, path: str | Path) -> None:
     if isinstance(state, dict) and "actor_critic" in state:
         ac.load_state_dict(state["actor_critic"])
     else:
-        ac.policy.load_state_dict(load_policy_module(path).state_dict())
+        shipped = load_policy_module(path)
+        ac.policy.load_state_dict(shipped.state_dict())
+        ac.policy.with_gain(getattr(shipped, "action_gain", 1.0))
 
 
 def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, info: dict[str, Any]) -> Path:
