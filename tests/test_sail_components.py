@@ -142,11 +142,11 @@ def test_action_prior_is_inverse_of_prediction():
     assert torch.allclose(dist.stddev, torch.full((5, 2), 0.3))
 
 
-@pytest.mark.parametrize("min_subgoal_cells", [0.0, 0.5])
-def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_path, min_subgoal_cells):
+@pytest.mark.parametrize("min_subgoal_cells, gain", [(0.0, 1.0), (0.5, 0.7)])
+def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_path, min_subgoal_cells, gain):
     """SubgoalPolicy = controller copy steered at f(p, goal): its mean equals g(s, f(s, goal)) of the prior (also
-    with close subgoals aimed through), its numpy copy equals its torch forward, and policy_entry/policy_from_entry
-    rebuild it exactly."""
+    with close subgoals aimed through, and with a controller shipped at a gain), its numpy copy equals its torch
+    forward, and policy_entry/policy_from_entry rebuild it exactly."""
     from xmorph.policy import GaussianMLPPolicy, policy_entry, policy_from_entry
     from xmorph.sail.inverse import GoalControllerInverse
     from xmorph.sail.prior import ActionPrior
@@ -158,6 +158,13 @@ def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_
     controller = GaussianMLPPolicy(body + 2, 3, hidden=(16, 16), cell_size=cell, activation="relu",
                                    goal_input="relative")
     controller.normalizer.fit(np.random.default_rng(0).normal(size=(100, body + 2)))
+    x = torch.as_tensor(np.random.default_rng(2).normal(size=(8, body + 2)), dtype=torch.float32)
+    with torch.no_grad():
+        at_one = controller(x)[0]
+        controller = policy_from_entry(policy_entry(controller.with_gain(gain)))  # the gain is saved
+        torch.testing.assert_close(controller(x)[0], gain * at_one)
+    np.testing.assert_allclose(controller.numpy_mean()(x.numpy().astype(np.float64)), gain * at_one.numpy(),
+                               atol=1e-5)
     f = StatePredictor(2, lookahead=3, context_dim=2, hidden=16, latent_dim=8)
     rng = np.random.default_rng(1)
     paths = [np.cumsum(rng.normal(0, 0.05, (40, 2)), axis=0) for _ in range(4)]
@@ -179,6 +186,7 @@ def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_
     rebuilt = policy_from_entry(policy_entry(policy))
     with torch.no_grad():
         torch.testing.assert_close(rebuilt(inputs)[0], mean)
+    assert rebuilt.controller.action_gain == gain
     # the copy trains, the shipped controller (the prior) does not move
     before = [p.clone() for p in controller.parameters()]
     policy(inputs)[0].pow(2).sum().backward()
