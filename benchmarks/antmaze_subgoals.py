@@ -2,7 +2,7 @@
 prior (the shipped controller following f's subgoals, no RL, i.e. SAIL's init) in the U-maze for each pair.
 
     python -m benchmarks.antmaze_subgoals --seeds 0 1 --pairs 0.35:0.3 0.5:0 [--episodes 100] [--name NAME]
-        [--controller PATH]
+        [--controller PATH] [--set FIELD=VALUE ...]
 
 `final_approach_cells` (optional third field) makes the goal itself the subgoal within that distance of it.
 `subgoal_cells` sets the lookahead k so that the point expert moves that far in k steps; `min_subgoal_cells`
@@ -22,17 +22,18 @@ import torch
 
 import xmorph
 from benchmarks.common import record_start, write_result
-from xmorph.cli import _shipped_controller
+from xmorph.cli import _key_values, _shipped_controller
 from xmorph.evaluate import evaluate_policy
 from xmorph.runs import Run
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
 
 
 def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int, controller: str,
-                 final_approach_cells: float = 0.0) -> dict:
-    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=seed, controller=controller,
-                     subgoal_cells=subgoal_cells, min_subgoal_cells=min_subgoal_cells,
-                     final_approach_cells=final_approach_cells)
+                 final_approach_cells: float = 0.0, overrides: dict | None = None) -> dict:
+    cfg = SAILConfig.from_dict({"expert": "point", "imitator": "ant", "maze": "umaze", "seed": seed,
+                                "controller": controller, "subgoal_cells": subgoal_cells,
+                                "min_subgoal_cells": min_subgoal_cells, "final_approach_cells": final_approach_cells,
+                                **(overrides or {})})
     with tempfile.TemporaryDirectory() as tmp:
         trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
         trainer.pretrain_state_predictor()
@@ -40,7 +41,7 @@ def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, epis
     result = evaluate_policy(policy, xmorph.make_maze_env("ant", "umaze"), episodes=episodes, progress=False,
                              keep_trajectories=False)
     return {"seed": seed, "subgoal_cells": subgoal_cells, "min_subgoal_cells": min_subgoal_cells,
-            "final_approach_cells": final_approach_cells,
+            "final_approach_cells": final_approach_cells, **(overrides or {}),
             "lookahead": trainer.cfg.lookahead, "success_rate": result.success_rate,
             "goal_cell_rate": result.goal_cell_rate, "flip_rate": result.flip_rate,
             "mean_steps_to_goal": result.mean_steps_to_goal}
@@ -55,23 +56,28 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--name", default="antmaze_subgoals")
     parser.add_argument("--controller", default=None, help="an ant controller (default: the shipped one)")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="other SAILConfig fields, e.g. --set demo_noise=0.3")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     record_start()
     controller = args.controller or _shipped_controller("ant")
+    overrides = _key_values(args.set, "--set")
     summary = []
     rows = []
     for pair in args.pairs:
         subgoal_cells, min_cells, final_approach = ([float(v) for v in pair.split(":")] + [0.0])[:3]
         rates = []
         for seed in args.seeds:
-            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes, controller, final_approach))
+            rows.append(init_success(seed, subgoal_cells, min_cells, args.episodes, controller, final_approach,
+                                     overrides))
             rates.append(rows[-1]["success_rate"])
             print(rows[-1], flush=True)
         summary.append({"subgoal_cells": subgoal_cells, "min_subgoal_cells": min_cells,
                         "final_approach_cells": final_approach, "success_mean": float(np.mean(rates)),
                         "success_std": float(np.std(rates)), "per_seed": rates})
-    path = write_result(args.name, {"controller": controller, "episodes": args.episodes, "rows": rows,
+    path = write_result(args.name, {"controller": controller, "settings": overrides, "episodes": args.episodes,
+                                    "rows": rows,
                                     "summary": summary})
     for s in summary:
         print(f"subgoal {s['subgoal_cells']} min {s['min_subgoal_cells']} final approach "
