@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -27,6 +28,9 @@ RUN = Path("runs") / "default-point-ant"
 
 
 def main() -> None:
+    # SIGTERM (kill, pkill) as SystemExit, so that subprocess.run kills the training child on the way out
+    # instead of leaving it running beside whatever comes next
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     record_start()
     shutil.rmtree(RUN, ignore_errors=True)
     bare = env_step_rate("ant", "umaze", steps=4096)
