@@ -451,10 +451,10 @@ def cmd_expert(args: argparse.Namespace) -> int:
 
 
 def cmd_controller(args: argparse.Namespace) -> int:
-    from xmorph.errors import XmorphError
     import dataclasses
 
     import xmorph
+    from xmorph.errors import XmorphError
     from xmorph.goal_controller import (ControllerConfig, load_controller, path_following, reach_accuracy, ship,
                                         train_controller)
     from xmorph.runs import Run, default_run_name, latest_checkpoint

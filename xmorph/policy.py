@@ -100,8 +100,7 @@ class GaussianMLPPolicy(nn.Module):
         self.cell_size = cell_size
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        mean = self.mean(self.normalizer(x))
-        return (mean if self.action_gain == 1.0 else self.action_gain * mean,
+        return (self.action_gain * self.mean(self.normalizer(x)),
                 self.log_std.expand(x.shape[:-1] + self.log_std.shape))
 
     def with_gain(self, gain: float) -> GaussianMLPPolicy:
@@ -135,8 +134,7 @@ class NumpyMLP:
         self.gain = policy.action_gain
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        out = self.net(self.normalize(x))
-        return out if self.gain == 1.0 else self.gain * out
+        return self.gain * self.net(self.normalize(x))
 
 
 # --------------------------------------------------------------------------------------------------------------
