@@ -213,7 +213,8 @@ def test_a_failure_counts_as_staying_failed_for_ever():
     np.testing.assert_allclose(absorb_failures(rewards, np.array([0, 1, 0]), 0.99), [-1.0, -100.0, 2.0], rtol=1e-6)
 
 
-@pytest.mark.parametrize("kind, context_dim, residual", [("vae", 0, True), ("mlp", 0, False), ("mlp", 2, True)])
+@pytest.mark.parametrize("kind, context_dim, residual", [("vae", 0, True), ("vae", 2, True), ("vae", 2, False),
+                                                         ("mlp", 0, False), ("mlp", 2, True)])
 def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
     rng = np.random.default_rng(0)
     f = StatePredictor(3, kind=kind, hidden=16, latent_dim=8, context_dim=context_dim, residual=residual)
@@ -222,6 +223,22 @@ def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
     s, c = rng.normal(size=(5, 3)), rng.normal(size=(5, context_dim))
     want = f(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32) if context_dim else None)
     np.testing.assert_allclose(f.numpy_forward()(s, c if context_dim else None), want.numpy(), atol=1e-5)
+
+
+def test_numpy_mlp_folds_the_affine_maps_and_chained_layers_exactly():
+    from xmorph.sail.nets import mlp, numpy_mlp
+
+    torch.manual_seed(0)
+    first, second = mlp(3, 4, [5], activation=torch.nn.Tanh).double(), mlp(4, 2, [6]).double()
+    scale, shift = np.array([2.0, 0.5, -1.0]), np.array([0.1, -0.3, 2.0])
+    out_scale, out_shift = np.array([3.0, 0.2]), np.array([-1.0, 0.5])
+    x = np.random.default_rng(0).normal(size=(7, 3))
+    with torch.no_grad():
+        want = second(first(torch.as_tensor(x * scale + shift))).numpy() * out_scale + out_shift
+    got = numpy_mlp([first, second], inputs=(scale, shift), output=(out_scale, out_shift),
+                    dtype=np.float64)(x)
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+    assert numpy_mlp(first)(x).dtype == np.float32  # torch's own precision, by default
 
 
 def test_final_approach_makes_the_goal_the_subgoal_near_it():

@@ -9,6 +9,7 @@ knowing in advance which algorithm made them.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -113,28 +114,18 @@ class GaussianMLPPolicy(nn.Module):
         x = torch.as_tensor(self.inputs(obs, self.cell_size), dtype=torch.float32)
         return np.clip(self.forward(x)[0].numpy().astype(np.float64), -1.0, 1.0)
 
-    def numpy_mean(self) -> NumpyMLP:
-        """A frozen numpy copy of the mean network: one step costs a third of torch's batch-1 overhead."""
-        return NumpyMLP(self)
+    def numpy_mean(self) -> Callable[[np.ndarray], np.ndarray]:
+        """A frozen numpy copy of the mean network, for per-step acting (a third of torch's batch-1 cost), with
+        the input normaliser and the action gain folded into its first and last layers."""
+        from xmorph.sail.nets import numpy_mlp, numpy_normalizer
+
+        gain = np.full(self.kwargs["act_dim"], float(self.action_gain))
+        return numpy_mlp(self.mean, inputs=numpy_normalizer(self.normalizer), output=(gain, np.zeros_like(gain)))
 
     def frozen_act(self):
         """`act` on a frozen numpy copy of the current weights, for evaluating many steps quickly."""
         mean_of, inputs, cell = self.numpy_mean(), self.inputs, self.cell_size
         return lambda obs: np.clip(mean_of(inputs(obs, cell)), -1.0, 1.0)
-
-
-class NumpyMLP:
-    """The mean of a `GaussianMLPPolicy` as numpy matrices, for per-step acting in rollouts."""
-
-    def __init__(self, policy: GaussianMLPPolicy):
-        from xmorph.sail.nets import numpy_mlp, numpy_normalizer
-
-        self.normalize, _ = numpy_normalizer(policy.normalizer)
-        self.net = numpy_mlp(policy.mean)
-        self.gain = policy.action_gain
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        return self.gain * self.net(self.normalize(x))
 
 
 # --------------------------------------------------------------------------------------------------------------

@@ -44,26 +44,46 @@ def as_tensor(x: np.ndarray | torch.Tensor) -> torch.Tensor:
     return x if isinstance(x, torch.Tensor) else torch.as_tensor(np.asarray(x), dtype=torch.float32)
 
 
-def numpy_mlp(seq: nn.Sequential, outputs: int | None = None):
-    """A frozen float64 numpy copy of an `mlp` (Linear layers with ReLU or Tanh between them): ``f(x) -> y``.
-    Per-step acting through numpy costs a third of torch's batch-1 overhead. `outputs` keeps only the first
-    outputs of the last layer (the VAE encoder's latent mean, without its log-variance)."""
-    layers = []
-    last = max(i for i, m in enumerate(seq) if isinstance(m, nn.Linear))
-    for i, m in enumerate(seq):
-        if isinstance(m, nn.Linear):
-            w, b = m.weight.detach().numpy().T.astype(np.float64), m.bias.detach().numpy().astype(np.float64)
-            if i == last and outputs is not None:
-                w, b = w[:, :outputs], b[:outputs]
-            layers.append((w, b))
-        elif isinstance(m, nn.Tanh):
-            layers.append(np.tanh)
-        elif isinstance(m, nn.ReLU):
-            layers.append(lambda h: np.maximum(h, 0.0))
-        else:
-            raise TypeError(f"numpy_mlp cannot copy a {type(m).__name__} layer")
+Affine = tuple[np.ndarray, np.ndarray]
+"""(scale, shift): x -> x * scale + shift, elementwise."""
+
+
+def numpy_mlp(seq: nn.Sequential | list[nn.Sequential], inputs: Affine | None = None, output: Affine | None = None,
+              dtype: type = np.float32):
+    """A frozen numpy copy of an `mlp` (Linear layers with ReLU or Tanh between them), ``f(x) -> y``, for acting
+    one step at a time: numpy's per-call cost is a third of torch's at batch 1.
+
+    `seq` may be a list of `mlp`s applied one after the other. The affine maps around the network, `inputs` before
+    it (a normaliser: ``numpy_normalizer``) and `output` after it, are folded into the first and the last weight
+    matrix, and so is each product of one mlp's last layer with the next one's first (no nonlinearity between
+    them): at batch 1 the cost is the count of numpy calls, not their size. float32, torch's own precision: half
+    the weights' bytes, which MuJoCo's step evicts from the cache between two calls."""
+    seqs = list(seq) if isinstance(seq, list) else [seq]
+    layers: list = []
+    for part in seqs:
+        for m in part:
+            if isinstance(m, nn.Linear):
+                w, b = m.weight.detach().double().numpy().T, m.bias.detach().double().numpy()
+                if layers and isinstance(layers[-1], tuple):  # the previous mlp's last layer: one product
+                    w0, b0 = layers.pop()
+                    w, b = w0 @ w, b0 @ w + b
+                layers.append((w, b))
+            elif isinstance(m, nn.Tanh):
+                layers.append(np.tanh)
+            elif isinstance(m, nn.ReLU):
+                layers.append(_relu)
+            else:
+                raise TypeError(f"numpy_mlp cannot copy a {type(m).__name__} layer")
+    if inputs is not None:  # f((x * scale + shift) @ w + b) = f(x @ (scale * w) + (shift @ w + b))
+        w, b = layers[0]
+        layers[0] = (inputs[0][:, None] * w, inputs[1] @ w + b)
+    if output is not None:  # (x @ w + b) * scale + shift
+        w, b = layers[-1]
+        layers[-1] = (w * output[0], b * output[0] + output[1])
+    layers = [tuple(a.astype(dtype) for a in layer) if isinstance(layer, tuple) else layer for layer in layers]
 
     def forward(x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype)  # a float64 input would promote every product back to float64
         for layer in layers:
             x = x @ layer[0] + layer[1] if isinstance(layer, tuple) else layer(x)
         return x
@@ -71,9 +91,14 @@ def numpy_mlp(seq: nn.Sequential, outputs: int | None = None):
     return forward
 
 
-def numpy_normalizer(norm: Normalizer):
-    mean, std = norm.mean.numpy().astype(np.float64), norm.std.numpy().astype(np.float64)
-    return (lambda x: (x - mean) / std), (lambda x: x * std + mean)
+def _relu(h: np.ndarray) -> np.ndarray:
+    return np.maximum(h, 0, out=h)  # in place: h is this call's own intermediate
+
+
+def numpy_normalizer(norm: Normalizer) -> Affine:
+    """`norm` as the (scale, shift) of x -> (x - mean) / std, in float64."""
+    mean, std = norm.mean.double().numpy(), norm.std.double().numpy()
+    return 1.0 / std, -mean / std
 
 
 def minibatches(n: int, batch_size: int, generator: torch.Generator) -> list[torch.Tensor]:

@@ -114,22 +114,33 @@ class StatePredictor(nn.Module):
             pred = torch.where(near, context.to(pred.dtype), pred)
         return pred
 
+    def _latent_mean(self) -> nn.Sequential:
+        """The encoder without its log-variance half, which inference does not need."""
+        last = self.encoder[-1]
+        head = nn.Linear(last.in_features, self.latent_dim)
+        head.load_state_dict({"weight": last.weight[:self.latent_dim], "bias": last.bias[:self.latent_dim]})
+        return nn.Sequential(*self.encoder[:-1], head)
+
     def numpy_forward(self):
-        """A frozen numpy copy of `forward` for one state at a time: ``f(s, context) -> prediction``."""
-        normalize, denormalize = numpy_normalizer(self.normalizer)
-        _, delta = numpy_normalizer(self.delta_norm)
-        context_of, _ = numpy_normalizer(self.context_norm)
-        if self.kind == "mlp":
-            net = numpy_mlp(self.net)
-        else:  # the latent mean only: the encoder's log-variance half is not needed at inference
-            encoder, decoder = numpy_mlp(self.encoder, outputs=self.latent_dim), numpy_mlp(self.decoder)
-            net = lambda x: decoder(encoder(x))  # noqa: E731
+        """A frozen numpy copy of `forward` for one state at a time: ``f(s, context) -> prediction``. The
+        normalisers are folded into the network's first and last layers (`numpy_mlp`): with the residual,
+        f(s) = s + std_s * delta_norm.inverse(net(x)), an affine map of the network's output."""
+        scale_s, shift_s = numpy_normalizer(self.normalizer)
+        scale_c, shift_c = numpy_normalizer(self.context_norm)
+        inputs = (np.concatenate([scale_s, scale_c]), np.concatenate([shift_s, shift_c]))
+        std_s, mean_s = self.normalizer.std.double().numpy(), self.normalizer.mean.double().numpy()
+        if self.residual:
+            std_d, mean_d = self.delta_norm.std.double().numpy(), self.delta_norm.mean.double().numpy()
+            output = (std_s * std_d, std_s * mean_d)
+        else:
+            output = (std_s, mean_s)
+        net = numpy_mlp(self.net if self.kind == "mlp" else [self._latent_mean(), self.decoder], inputs=inputs,
+                        output=output)
         residual, conditioned, final_approach = self.residual, self.context_dim > 0, self.final_approach_cells
 
         def forward(s: np.ndarray, context: np.ndarray | None = None) -> np.ndarray:
-            x = normalize(s)
-            pred = net(np.concatenate([x, context_of(context)], axis=-1) if conditioned else x)
-            pred = denormalize(x + delta(pred) if residual else pred)
+            pred = net(np.concatenate([s, context], axis=-1) if conditioned else s)
+            pred = s + pred if residual else pred
             if final_approach:
                 near = np.linalg.norm(context - s, axis=-1, keepdims=True) < final_approach
                 pred = np.where(near, context, pred)

@@ -1,0 +1,134 @@
+"""Collection against the bare environment, for this checkout and an earlier commit, in one run.
+
+    python -m benchmarks.collect_rate [--against REV] [--rounds 3] [--steps 4096]
+
+What `xmorph train --expert point --imitator ant` collects with: the ant in the U-maze under the SubgoalPolicy
+(the shipped controller steered at f's subgoals, f trained as the default run trains it). Each round measures,
+in one process, the bare environment's step rate under random actions, the per-step cost of the policy mean
+alone, and `collect`'s step rate. With `--against REV` the same measurement runs on REV's code (a temporary git
+worktree, imported in a child process), alternating with this checkout's round by round so that both see the
+same machine load; the result has the medians of each and their ratios. Writes benchmarks/results/collect_rate.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.common import record_start, write_result
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def measure(steps: int, seed: int = 0) -> dict[str, float]:
+    """One round in this process's xmorph: bare env, policy mean per step, collection (steps/s, us/step)."""
+    import numpy as np
+    import torch
+
+    from xmorph.cli import _shipped_controller
+    from xmorph.runs import Run
+    from xmorph.sail.rollout import collect
+    from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
+
+    torch.set_num_threads(1)
+    cfg = SAILConfig.from_dict({"expert": "point", "imitator": "ant", "maze": "umaze", "seed": seed,
+                                "controller": _shipped_controller("ant"), **CROSS_BODY_SUBGOALS})
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
+        trainer.pretrain_state_predictor()
+    policy = trainer.ac.policy
+    policy.predictor.load_state_dict(trainer.predictor.state_dict())
+    env, inputs_of = trainer.env, trainer.task.inputs
+    rng = np.random.default_rng(seed)
+
+    env.reset(seed=seed)
+    start = time.perf_counter()
+    for a in rng.uniform(-1.0, 1.0, (steps, trainer.act_dim)):
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    bare = steps / (time.perf_counter() - start)
+
+    rollout = collect(env, policy, steps, rng, inputs_of)
+    start = time.perf_counter()
+    collect(env, policy, steps, rng, inputs_of)
+    collect_rate = steps / (time.perf_counter() - start)
+
+    mean_of = policy.numpy_mean()
+    start = time.perf_counter()
+    for x in rollout.obs.astype(np.float64):
+        mean_of(x)
+    mean_us = 1e6 * (time.perf_counter() - start) / steps
+    return {"bare_steps_per_second": bare, "collect_steps_per_second": collect_rate,
+            "collect_fraction_of_bare": collect_rate / bare, "policy_mean_us": mean_us}
+
+
+def _child_round(tree: Path, steps: int) -> dict[str, float]:
+    """`measure` on the code in `tree` (its xmorph first on the path), in a fresh process."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    # this file by its path, so that `tree` alone provides xmorph (and benchmarks.common)
+    code = ("import importlib.util, json; "
+            f"spec = importlib.util.spec_from_file_location('collect_rate', {str(Path(__file__).resolve())!r}); "
+            "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m); "
+            f"print(json.dumps(m.measure({steps})))")
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, capture_output=True, text=True,
+                         check=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def _medians(rounds: list[dict[str, float]]) -> dict[str, float]:
+    return {k: statistics.median(r[k] for r in rounds) for k in rounds[0]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--against", default=None, help="an earlier commit to measure beside this checkout")
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=4096)
+    args = parser.parse_args()
+    record_start()
+    ours: list[dict] = []
+    theirs: list[dict] = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "against"
+        if args.against:
+            subprocess.run(["git", "worktree", "add", "--detach", str(tree), args.against], cwd=ROOT, check=True,
+                           capture_output=True)
+        try:
+            for r in range(args.rounds):
+                if args.against:
+                    theirs.append(_child_round(tree, args.steps))
+                    print(f"round {r} {args.against}: {theirs[-1]}", flush=True)
+                ours.append(_child_round(ROOT, args.steps))
+                print(f"round {r} this checkout: {ours[-1]}", flush=True)
+        finally:
+            if args.against:
+                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
+    result = {"steps": args.steps, "rounds": {"this_checkout": ours, **({args.against: theirs} if theirs else {})},
+              "median": _medians(ours)}
+    if theirs:
+        before = _medians(theirs)
+        result["median_against"] = before
+        result["against"] = args.against
+        result["policy_mean_speedup"] = before["policy_mean_us"] / result["median"]["policy_mean_us"]
+        result["collect_speedup"] = result["median"]["collect_steps_per_second"] / before["collect_steps_per_second"]
+    path = write_result("collect_rate", result)
+    m = result["median"]
+    print(f"this checkout: bare {m['bare_steps_per_second']:.0f} steps/s, collect {m['collect_steps_per_second']:.0f} "
+          f"({m['collect_fraction_of_bare']:.0%}), policy mean {m['policy_mean_us']:.0f} us")
+    if theirs:
+        print(f"{args.against}: collect {before['collect_fraction_of_bare']:.0%} of bare, policy mean "
+              f"{before['policy_mean_us']:.0f} us; speedup: policy mean {result['policy_mean_speedup']:.2f}x, "
+              f"collect {result['collect_speedup']:.2f}x")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
