@@ -5,8 +5,9 @@
 Runs `xmorph train --expert point --imitator ant` with every default (U-maze, 50 generated point demonstrations,
 the shipped ant controller, 100 SAIL iterations) into runs/default-point-ant/ (removed first), timing it end to
 end, then `xmorph evaluate` on the run folder (100 episodes, with the trajectory plot). Beside it, in the same
-invocation, the bare environment's step rate with random actions, against the collection rate of the run (its
-env steps over the time spent collecting). Writes benchmarks/results/antmaze_default_train.json and copies the
+invocation, the bare environment's step rate with random actions (before and after the run: one 4096-step
+measurement swings by 10-15% on this machine, so the ratio is taken against their mean), against the collection
+rate of the run (its env steps over the time spent collecting). Writes benchmarks/results/antmaze_default_train.json and copies the
 trajectory plot to antmaze_default_train_trajectories.png.
 """
 
@@ -33,7 +34,7 @@ def main() -> None:
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     record_start()
     shutil.rmtree(RUN, ignore_errors=True)
-    bare = env_step_rate("ant", "umaze", steps=4096)
+    bare_before = env_step_rate("ant", "umaze", steps=4096)
     xmorph = [sys.executable, "-m", "xmorph.cli"]
     start = time.perf_counter()
     subprocess.run([*xmorph, "train", "--expert", "point", "--imitator", "ant", "--runs-dir", str(RUN.parent),
@@ -42,6 +43,8 @@ def main() -> None:
     start = time.perf_counter()
     subprocess.run([*xmorph, "evaluate", str(RUN), "--episodes", "100"], check=True)
     evaluate_s = time.perf_counter() - start
+    bare_after = env_step_rate("ant", "umaze", steps=4096)
+    bare = (bare_before + bare_after) / 2
     last = torch.load(RUN / "checkpoints" / "latest.pt", weights_only=False)
     timings = last["timings"]
     collect_rate = last["env_steps"] / timings["collect"]
@@ -51,7 +54,8 @@ def main() -> None:
     result = {"run_dir": str(RUN), "train_wall_seconds": train_s, "evaluate_wall_seconds": evaluate_s,
               "seconds_per_phase": timings, "sail_env_steps": last["env_steps"],
               "pretrain_env_steps": last["pretrain_env_steps"],
-              "bare_env_steps_per_second": bare, "collect_steps_per_second": collect_rate,
+              "bare_env_steps_per_second": bare, "bare_env_before_and_after": [bare_before, bare_after],
+              "collect_steps_per_second": collect_rate,
               "collect_fraction_of_bare_env": collect_rate / bare,
               "init_success_rate_20_episodes": init.get("init/success_rate"), "evaluation": evaluation}
     path = write_result("antmaze_default_train", result)
