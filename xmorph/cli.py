@@ -45,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller-steps", type=int, default=2_000_000,
                    help="env steps for training a controller when none is shipped (default: 2M)")
     g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
-    g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae)")
+    g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae; mlp across bodies, see CROSS_BODY_SUBGOALS)")
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
     g.add_argument("--sigma", type=float, default=None,
                    help="std of the action prior (default: 0.1; 0.3 for a mismatch body)")
@@ -233,11 +233,11 @@ def cmd_train(args: argparse.Namespace) -> int:
         print(f"using the {args.imitator} controller {controller}")
     overrides = {"predictor": args.predictor, "beta": args.beta, "sigma": args.sigma, "kl_coef": args.kl_coef,
                  "lookahead": args.lookahead, "iterations": args.iterations, "policy": args.policy}
+    across_bodies = CROSS_BODY_SUBGOALS if controller and args.lookahead is None else {}
     config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
                         num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
                         use_kl=not args.no_kl, torch_threads=args.threads, controller=controller,
-                        **(CROSS_BODY_SUBGOALS if controller and args.lookahead is None else {}),
-                        **{k: v for k, v in overrides.items() if v is not None})
+                        **{**across_bodies, **{k: v for k, v in overrides.items() if v is not None}})
     run_dir = Path(args.runs_dir) / (args.name or default_run_name("sail", args.expert, args.imitator, args.maze))
     print(f"training {args.expert} -> {args.imitator} in {args.maze}; run folder {run_dir}")
     metrics = train(config, run_dir)

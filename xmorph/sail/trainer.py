@@ -43,15 +43,21 @@ from xmorph.sail.vae import StatePredictor
 from xmorph.tasks import expert_demonstrations, make_task
 
 CROSS_BODY_SUBGOALS = {"subgoal_cells": 0.4, "min_subgoal_cells": 0.4, "final_approach_cells": 0.5,
-                       "demo_noise": 0.6}
+                       "demo_noise": 0.6, "predictor": "mlp"}
 """How another body with a controller follows the expert's goal-space path (what `xmorph train` and the antmaze
 benchmarks use): subgoals 0.4 cells ahead of the expert whatever its control rate, aimed through once closer
-than 0.4 cells, the goal itself as the subgoal within 0.5 cells of it, and noisier point demonstrations (action
+than 0.4 cells, the goal itself as the subgoal within 0.5 cells of it, noisier point demonstrations (action
 noise 0.6): clean ones all keep to the corridors' centre lines, so f never sees the way back from off them and
-an ant that drifted to a wall's edge was led along it (and caught on its corner). Chosen on the ant's init in
-the U-maze, 3 seeds x 100 episodes (benchmarks/results/antmaze_*.json): 0.75 (0.78, 0.77, 0.70) with the first
-three against 0.67 with aiming through at 0.3 and no final approach; with the demo noise 0.77 (0.82, 0.81,
-0.67), and with the controller at gain 0.7 as shipped 0.77 at noise 0.1 and 0.82 (0.85, 0.89, 0.72) at 0.6."""
+an ant that drifted to a wall's edge was led along it (and caught on its corner); and a plain MLP as f instead
+of the paper's VAE: the init (the shipped controller at gain 0.7 following f, 100 episodes per seed, seeds 0-4)
+scored 0.84, 0.87, 0.90, 0.87, 0.91 with the MLP against 0.85, 0.89, 0.72, 0.90, 0.85 with the VAE
+(benchmarks/results/antmaze_init_mlp.json, antmaze_gain07_noise06.json, antmaze_init_heldout.json; beta 0.2:
+0.68, 0.87, 0.75, 0.82, 0.86, antmaze_init_beta02.json): the VAE's latent noise in training made f's
+subgoals differ more from seed to seed, and one seed's f in three led the ant astray. Chosen on the ant's init
+in the U-maze, 3 seeds x 100 episodes (benchmarks/results/antmaze_*.json): 0.75 (0.78, 0.77, 0.70) with the
+first three against 0.67 with aiming through at 0.3 and no final approach; with the demo noise 0.77 (0.82,
+0.81, 0.67), and with the controller at gain 0.7 as shipped 0.77 at noise 0.1 and 0.82 (0.85, 0.89, 0.72) at
+0.6."""
 
 
 @dataclass
