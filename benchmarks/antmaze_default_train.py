@@ -7,8 +7,10 @@ the shipped ant controller, 100 SAIL iterations) into runs/default-point-ant/ (r
 end, then `xmorph evaluate` on the run folder (100 episodes, with the trajectory plot). Beside it, in the same
 invocation, the bare environment's step rate with random actions (before and after the run: one 4096-step
 measurement swings by 10-15% on this machine, so the ratio is taken against their mean), against the collection
-rate of the run (its env steps over the time spent collecting). Writes benchmarks/results/antmaze_default_train.json and copies the
-trajectory plot to antmaze_default_train_trajectories.png.
+rate of the run (its env steps over the time spent collecting), and against the rate of the same steps' env.step
+calls alone, timed inside the collection (what the policy's actions cost the physics: walls, contacts). Writes
+benchmarks/results/antmaze_default_train.json and copies the trajectory plot to
+antmaze_default_train_trajectories.png.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ def main() -> None:
     last = torch.load(RUN / "checkpoints" / "latest.pt", weights_only=False)
     timings = last["timings"]
     collect_rate = last["env_steps"] / timings["collect"]
+    in_env_rate = last["env_steps"] / timings["collect_in_env"]  # the same steps' env.step alone
     evaluation = json.loads((RUN / "evaluation.json").read_text())
     shutil.copy(RUN / "trajectories.png", RESULTS / "antmaze_default_train_trajectories.png")
     init = [json.loads(line) for line in (RUN / "metrics.jsonl").read_text().splitlines()][0]
@@ -56,11 +59,14 @@ def main() -> None:
               "pretrain_env_steps": last["pretrain_env_steps"],
               "bare_env_steps_per_second": bare, "bare_env_before_and_after": [bare_before, bare_after],
               "collect_steps_per_second": collect_rate,
+              "env_steps_per_second_inside_collection": in_env_rate,
+              "collect_fraction_of_env_inside_collection": collect_rate / in_env_rate,
               "collect_fraction_of_bare_env": collect_rate / bare,
               "init_success_rate_20_episodes": init.get("init/success_rate"), "evaluation": evaluation}
     path = write_result("antmaze_default_train", result)
     print(f"train {train_s / 60:.1f} min, evaluate {evaluate_s:.0f} s; collection {collect_rate:.0f} steps/s = "
-          f"{collect_rate / bare:.0%} of the bare env's {bare:.0f}\nwrote {path}")
+          f"{collect_rate / bare:.0%} of the bare env's {bare:.0f} under random actions, "
+          f"{collect_rate / in_env_rate:.0%} of the {in_env_rate:.0f} of its own env steps\nwrote {path}")
 
 
 if __name__ == "__main__":

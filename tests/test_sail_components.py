@@ -208,6 +208,7 @@ def test_a_failure_counts_as_staying_failed_for_ever():
     ac = ActorCritic(31, 8, hidden=(8,), cell_size=4.0, init_log_std=0.5)  # wide noise: the ant soon flips
     r = collect(env, ac.policy, 1500, np.random.default_rng(0), lambda o: flatten_goal_obs(o, 4.0))
     assert r.failed.sum() >= 1
+    assert r.env_seconds > 0  # the env's share of the collection's time is measured
     np.testing.assert_array_equal(r.failed, r.terminated)  # nothing reached the goal, every termination failed
     rewards = np.array([-1.0, -1.0, 2.0], np.float32)
     np.testing.assert_allclose(absorb_failures(rewards, np.array([0, 1, 0]), 0.99), [-1.0, -100.0, 2.0], rtol=1e-6)

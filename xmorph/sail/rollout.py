@@ -7,6 +7,7 @@ computed for the whole batch afterwards.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -30,6 +31,7 @@ class Rollout:
     failed: np.ndarray | None = None       # (n,) 1 where the episode ended without success (a fall, a flip)
     states: np.ndarray | None = None       # body states, filled in by the user of the rollout if needed
     next_states: np.ndarray | None = None
+    env_seconds: float = 0.0               # of the collection's time, the part spent inside env.step and reset
 
     def segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per episode piece: (its states followed by the last next state, its actions)."""
@@ -53,19 +55,28 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
     mean_of = policy.numpy_mean()
     std = policy.log_std.exp().detach().numpy().astype(np.float64)
     noise = rng.standard_normal((steps, act_dim))
+    clock = time.perf_counter  # the env's share of the time, so that the overhead of acting is measured exactly
+    env_seconds = 0.0
+    start = clock()
     obs, _ = env.reset(seed=int(rng.integers(2**31)))
+    env_seconds += clock() - start
     x = inputs_of(obs)
     for t in range(steps):
         obs_buf[t] = x
         means[t] = mean_of(x)
-        obs, rewards[t], terminated, truncated, info = env.step(np.clip(means[t] + std * noise[t], -1.0, 1.0))
+        action = np.clip(means[t] + std * noise[t], -1.0, 1.0)
+        start = clock()
+        obs, rewards[t], terminated, truncated, info = env.step(action)
+        env_seconds += clock() - start
         x = next_obs[t] = inputs_of(obs)
         term[t] = terminated
         failed[t] = terminated and not info.get("success", False)
         if terminated or truncated:
             end[t] = 1.0
             successes.append(bool(info.get("success", False)))
+            start = clock()
             obs, _ = env.reset()
+            env_seconds += clock() - start
             x = inputs_of(obs)
     end[-1] = 1.0
     actions = means + std * noise
@@ -73,7 +84,7 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
                                   torch.as_tensor(np.log(std))).numpy()
     f32 = np.float32
     return Rollout(obs_buf.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
-                   term, end, successes, failed)
+                   term, end, successes, failed, env_seconds=env_seconds)
 
 
 def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOConfig,

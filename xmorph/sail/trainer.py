@@ -292,6 +292,8 @@ class SAILTrainer:
             rng, gen = self._iteration_rngs()
             with self._timed("collect"):
                 rollout = self.collect(rng)
+            # the part of "collect" spent inside env.step and reset: the rest is the overhead of acting
+            self.timings["collect_in_env"] = self.timings.get("collect_in_env", 0.0) + rollout.env_seconds
             with self._timed("critic"):
                 rewards, w_estimate = self.relabel_rewards(rollout)
             with self._timed("inverse"):
