@@ -47,7 +47,8 @@ def _variant_rows() -> list[dict]:
         rows.append(_row(f"SAIL variant {name} (final; init {init:.2f})", runs,
                          lambda r: r["final"]["success_rate"], lambda r: r["sail_env_steps"],
                          f"`--set {settings}` with subgoals aimed through at {config['min_subgoal_cells']} cells "
-                         f"and a final approach of {config.get('final_approach_cells', 0.0)}; flips "
+                         f"and a final approach of {config.get('final_approach_cells', 0.0)}, f a "
+                         f"{config.get('predictor', 'vae').upper()}, demo noise {config.get('demo_noise', 0.1)}; flips "
                          f"{np.mean([r['final']['flip_rate'] for r in runs]):.2f}, goal cell "
                          f"{np.mean([r['final']['goal_cell_rate'] for r in runs]):.2f}"))
     return rows
