@@ -45,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller-steps", type=int, default=2_000_000,
                    help="env steps for training a controller when none is shipped (default: 2M)")
     g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
-    g.add_argument("--predictor", choices=["vae", "mlp"], default=None, help="state predictor (default: vae; mlp across bodies, see CROSS_BODY_SUBGOALS)")
+    g.add_argument("--predictor", choices=["vae", "mlp"], default=None,
+                   help="state predictor (default: vae; mlp across bodies, see CROSS_BODY_SUBGOALS)")
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
     g.add_argument("--sigma", type=float, default=None,
                    help="std of the action prior (default: 0.1; 0.3 for a mismatch body)")
