@@ -145,6 +145,36 @@ def test_expert_training_checkpoints_and_resumes(tmp_path, capsys):
     assert model.num_timesteps == 300 and model.replay_buffer.size() == 300
 
 
+def test_expert_on_normalised_observations_acts_on_raw_ones(tmp_path):
+    """An expert trained through VecNormalize saves its statistics beside expert.zip (and in its checkpoint, so
+    a resumed run keeps them); `load_expert_policy` applies them, so it acts on raw observations: its action is
+    the model's on the normalised observation, not on the raw one. A missing statistics file is an error."""
+    import numpy as np
+    from stable_baselines3 import PPO
+
+    from xmorph.errors import XmorphError
+    from xmorph.experts.trained import OBS_NORMALIZATION, load_expert_policy, train_expert
+
+    out = tmp_path / "expert"
+    kwargs = {"n_steps": 64, "batch_size": 32}
+    train_expert("swimmer", "ppo", steps=128, out=out, episodes=1, checkpoint_every=64,
+                 normalize_observations=True, **kwargs)
+    train_expert("swimmer", "ppo", steps=256, out=out, episodes=1, checkpoint_every=64,
+                 normalize_observations=True, resume=True, **kwargs)
+    with np.load(out / "training" / OBS_NORMALIZATION) as saved:
+        assert float(saved["count"]) > 256  # the statistics went on from the checkpoint, not from scratch
+    with np.load(out / OBS_NORMALIZATION) as saved:
+        mean, std = saved["mean"], np.sqrt(saved["var"] + float(saved["epsilon"]))
+    obs = np.random.default_rng(0).normal(size=8) * 3.0
+    model = PPO.load(out / "expert.zip", device="cpu")
+    expected = model.predict(np.clip((obs - mean) / std, -10, 10), deterministic=True)[0]
+    np.testing.assert_allclose(load_expert_policy(out / "expert.zip")(obs), expected, rtol=1e-6)
+    assert not np.allclose(model.predict(obs, deterministic=True)[0], expected)
+    (out / OBS_NORMALIZATION).unlink()
+    with pytest.raises(XmorphError, match="normalised observations"):
+        load_expert_policy(out / "expert.zip")
+
+
 def test_dense_ppo_killed_and_resumed_ends_as_one_never_interrupted(tmp_path, monkeypatch):
     """The shared PPO-on-env-reward loop (`xmorph.rl`), through the dense-reward baseline: a run killed in its third
     iteration and resumed from its checkpoint ends with the same weights as a run never interrupted."""

@@ -18,6 +18,9 @@ import numpy as np
 from xmorph.errors import XmorphError
 
 ALGORITHMS = ("sac", "ppo")
+OBS_NORMALIZATION = "obs_normalization.npz"
+"""Beside expert.zip when the expert was trained on normalised observations (SB3's VecNormalize): the running
+mean and variance it acts on, applied by `load_expert_policy`."""
 
 
 def _algorithm(name: str):
@@ -30,9 +33,15 @@ def _algorithm(name: str):
 
 def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed: int = 0,
                  out: str | Path | None = None, episodes: int = 20, threads: int | None = None,
-                 checkpoint_every: int = 50_000, resume: bool = False, **algorithm_kwargs: Any) -> dict[str, Any]:
+                 checkpoint_every: int = 50_000, resume: bool = False, normalize_observations: bool = False,
+                 **algorithm_kwargs: Any) -> dict[str, Any]:
     """Train `algorithm` on the body's standard task for `steps` env steps; save expert.zip and expert.json
     (return over `episodes` evaluation episodes, the settings) to `out` (default experts/<body>).
+
+    `normalize_observations` trains through SB3's VecNormalize (observations only, as RL Zoo's PPO does for the
+    MuJoCo tasks): the swimmer's joint velocities are an order of magnitude larger than its angles, and PPO
+    without it stalls far below the paper's expert. Its statistics are saved as obs_normalization.npz beside
+    expert.zip, so the expert acts on the raw observations of any body like one without.
 
     Every `checkpoint_every` steps the model (and SAC's replay buffer) is written to `out`/training/, so a killed
     run continues from there with `resume=True` (same body, algorithm, seed and keywords, checked) instead of
@@ -47,13 +56,23 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     out = Path(out or Path("experts") / body)
     training = out / "training"
     settings = {"body": body, "algorithm": algorithm, "steps": steps, "seed": seed,
-                "algorithm_kwargs": algorithm_kwargs}
+                "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations}
     env = make_task_env(body)
+    task_id = env.spec.id
+    if normalize_observations:
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        raw = env
+        env = VecNormalize(DummyVecEnv([lambda: raw]), norm_obs=True, norm_reward=False,
+                           gamma=algorithm_kwargs.get("gamma", 0.99))
     cls = _algorithm(algorithm)
     if resume and (training / "model.zip").is_file():
         saved = json.loads((training / "state.json").read_text())
+        saved.setdefault("normalize_observations", False)  # checkpoints from before the option
         if any(saved.get(k) != v for k, v in settings.items() if k != "steps"):  # more steps may be asked for
             raise XmorphError(f"{training} holds a run with other settings {saved}; pick another --out")
+        if normalize_observations:
+            _load_obs_normalization(env, training / OBS_NORMALIZATION)
         model = cls.load(training / "model.zip", env=env, device="cpu")
         if (training / "replay_buffer.pkl").is_file():
             model.load_replay_buffer(training / "replay_buffer.pkl")
@@ -72,11 +91,18 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     seconds = elapsed + time.perf_counter() - start
     out.mkdir(parents=True, exist_ok=True)
     model.save(out / "expert.zip", exclude=["replay_buffer"])
-    score = _evaluate(lambda obs: model.predict(np.asarray(obs), deterministic=True)[0], body, episodes)
-    info = {"body": body, "task": env.spec.id, "algorithm": algorithm, "steps": steps, "seed": seed,
-            "algorithm_kwargs": algorithm_kwargs, "train_seconds": seconds, "evaluation": score,
+    if normalize_observations:
+        _save_obs_normalization(env, out / OBS_NORMALIZATION)
+    else:
+        (out / OBS_NORMALIZATION).unlink(missing_ok=True)  # a stale one would be applied to the new expert
+    info = {"body": body, "task": task_id, "algorithm": algorithm, "steps": steps, "seed": seed,
+            "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations,
+            "train_seconds": seconds, "evaluation": None,
             "made_by": f"xmorph expert train --morphology {body} --algo {algorithm} --steps {steps} --seed {seed}"
+                       + (" --normalize-observations" if normalize_observations else "")
                        + "".join(f" --hyper {k}={v}" for k, v in algorithm_kwargs.items())}
+    (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")  # load_expert_policy reads it
+    info["evaluation"] = _evaluate(load_expert_policy(out / "expert.zip"), body, episodes)  # as users will load it
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
     env.close()
     return info
@@ -116,9 +142,34 @@ def _checkpoint(folder: Path, settings: dict[str, Any], every: int, seconds):
             if getattr(self.model, "replay_buffer", None) is not None:
                 replace(self.model.save_replay_buffer, "replay_buffer.pkl")
             state = {**settings, "num_timesteps": self.num_timesteps, "train_seconds": seconds()}
+            if settings["normalize_observations"]:
+                replace(lambda p: _save_obs_normalization(self.model.get_env(), p), OBS_NORMALIZATION)
             replace(lambda p: p.write_text(json.dumps(state, indent=2) + "\n"), "state.json")
 
     return Checkpoint()
+
+
+def _save_obs_normalization(venv, path: Path) -> None:
+    rms = venv.obs_rms
+    with open(path, "wb") as f:  # a file object: np.savez would add .npz to a path without it
+        np.savez(f, mean=rms.mean, var=rms.var, count=rms.count, clip=venv.clip_obs, epsilon=venv.epsilon)
+
+
+def _load_obs_normalization(venv, path: Path) -> None:
+    with np.load(path) as saved:
+        venv.obs_rms.mean, venv.obs_rms.var = saved["mean"], saved["var"]
+        venv.obs_rms.count = float(saved["count"])
+
+
+def _obs_normalizer(path: Path):
+    """VecNormalize's observation transform with the saved statistics, frozen."""
+    if not path.is_file():
+        raise XmorphError(f"{path.parent}/expert.json says the expert acts on normalised observations, "
+                          f"but {path.name} is missing beside it")
+    with np.load(path) as saved:
+        mean, std = saved["mean"], np.sqrt(saved["var"] + float(saved["epsilon"]))
+        clip = float(saved["clip"])
+    return lambda obs: np.clip((np.asarray(obs) - mean) / std, -clip, clip)
 
 
 def _progress(steps: int, label: str, done: int = 0):
@@ -151,6 +202,9 @@ def load_expert_policy(path: str | Path):
     except (OSError, KeyError, ValueError):
         raise XmorphError(f"{path}: no expert.json beside it saying which algorithm trained it") from None
     model = cls.load(path, device="cpu")
+    if info.get("normalize_observations"):
+        normalize = _obs_normalizer(path.parent / OBS_NORMALIZATION)
+        return lambda obs: model.predict(normalize(obs), deterministic=True)[0]
     return lambda obs: model.predict(np.asarray(obs), deterministic=True)[0]
 
 
