@@ -145,6 +145,33 @@ def test_expert_training_checkpoints_and_resumes(tmp_path, capsys):
     assert model.num_timesteps == 300 and model.replay_buffer.size() == 300
 
 
+def test_expert_training_continues_a_finished_expert(tmp_path):
+    """`init_from` loads a finished expert (no replay buffer beside it) and trains it on to `steps` in all: SAC
+    collects its `learning_starts` steps afresh before updating; other settings or no more steps are refused."""
+    import json
+
+    from stable_baselines3 import SAC
+
+    from xmorph.errors import XmorphError
+    from xmorph.experts.trained import train_expert
+
+    kwargs = {"learning_starts": 50, "batch_size": 32, "buffer_size": 1000}
+    first = tmp_path / "first"
+    train_expert("swimmer", "sac", steps=100, out=first, episodes=1, checkpoint_every=0, **kwargs)
+    with pytest.raises(XmorphError, match="seed"):
+        train_expert("swimmer", "sac", steps=200, seed=1, out=tmp_path / "x", episodes=1,
+                     init_from=first / "expert.zip", **kwargs)
+    with pytest.raises(XmorphError, match="more"):
+        train_expert("swimmer", "sac", steps=100, out=tmp_path / "x", episodes=1, init_from=first / "expert.zip",
+                     **kwargs)
+    info = train_expert("swimmer", "sac", steps=200, out=tmp_path / "more", episodes=1, checkpoint_every=0,
+                        init_from=first / "expert.zip", **kwargs)
+    model = SAC.load(tmp_path / "more" / "expert.zip", device="cpu")
+    assert model.num_timesteps == 200 and model.learning_starts == 150
+    assert info["init_from"] == str(first / "expert.zip") and "--init-from" in info["made_by"]
+    assert json.loads((tmp_path / "more" / "expert.json").read_text())["steps"] == 200
+
+
 def test_expert_on_normalised_observations_acts_on_raw_ones(tmp_path):
     """An expert trained through VecNormalize saves its statistics beside expert.zip (and in its checkpoint, so
     a resumed run keeps them); `load_expert_policy` applies them, so it acts on raw observations: its action is

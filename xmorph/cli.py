@@ -97,6 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--normalize-observations", action="store_true",
                    help="train on observations normalised by running statistics (SB3 VecNormalize), saved "
                         "beside expert.zip and applied whenever the expert acts")
+    t.add_argument("--init-from", default=None, metavar="ZIP",
+                   help="continue training this finished expert (same body, algorithm, seed and --hyper) "
+                        "to --steps in all, when its checkpoint in training/ is gone")
     t.add_argument("--hyper", action="append", default=[], metavar="NAME=VALUE",
                    help="a keyword of the SB3 algorithm, e.g. --hyper gamma=0.9999 (repeatable; values are YAML)")
     e = s.add_parser("evaluate", help="return of an expert on a body's standard task")
@@ -446,7 +449,8 @@ def cmd_expert(args: argparse.Namespace) -> int:
     if args.action == "train":
         info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
                             checkpoint_every=args.checkpoint_every, resume=args.resume,
-                            normalize_observations=args.normalize_observations, **_key_values(args.hyper, "--hyper"))
+                            normalize_observations=args.normalize_observations, init_from=args.init_from,
+                            **_key_values(args.hyper, "--hyper"))
         print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
         print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
         return 0

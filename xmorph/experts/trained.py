@@ -34,7 +34,7 @@ def _algorithm(name: str):
 def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed: int = 0,
                  out: str | Path | None = None, episodes: int = 20, threads: int | None = None,
                  checkpoint_every: int = 50_000, resume: bool = False, normalize_observations: bool = False,
-                 **algorithm_kwargs: Any) -> dict[str, Any]:
+                 init_from: str | Path | None = None, **algorithm_kwargs: Any) -> dict[str, Any]:
     """Train `algorithm` on the body's standard task for `steps` env steps; save expert.zip and expert.json
     (return over `episodes` evaluation episodes, the settings) to `out` (default experts/<body>).
 
@@ -46,7 +46,11 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     Every `checkpoint_every` steps the model (and SAC's replay buffer) is written to `out`/training/, so a killed
     run continues from there with `resume=True` (same body, algorithm, seed and keywords, checked) instead of
     starting over. SB3 does not restore its random generators' state, so a resumed run is not bit-identical to
-    an uninterrupted one."""
+    an uninterrupted one.
+
+    `init_from` (an expert.zip of the same body and algorithm) continues training a finished expert whose
+    checkpoint is gone: its weights, optimisers and step count are loaded, and an off-policy algorithm first
+    refills its empty replay buffer for its usual `learning_starts` steps before it updates again."""
     import torch
 
     from xmorph.registration import make_task_env
@@ -56,7 +60,8 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     out = Path(out or Path("experts") / body)
     training = out / "training"
     settings = {"body": body, "algorithm": algorithm, "steps": steps, "seed": seed,
-                "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations}
+                "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations,
+                **({"init_from": str(init_from)} if init_from else {})}
     env = make_task_env(body)
     task_id = env.spec.id
     if normalize_observations:
@@ -81,8 +86,11 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     else:
         if (training / "model.zip").is_file():
             raise XmorphError(f"{training} holds a half-trained expert: pass --resume, or pick another --out")
-        model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **algorithm_kwargs)
-        elapsed = 0.0
+        if init_from:
+            model, elapsed = _continue_expert(Path(init_from), cls, env, settings)
+        else:
+            model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **algorithm_kwargs)
+            elapsed = 0.0
     start = time.perf_counter()
     checkpoint = _checkpoint(training, settings, checkpoint_every, lambda: elapsed + time.perf_counter() - start)
     model.learn(total_timesteps=max(steps - model.num_timesteps, 0), progress_bar=False,
@@ -97,15 +105,40 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
         (out / OBS_NORMALIZATION).unlink(missing_ok=True)  # a stale one would be applied to the new expert
     info = {"body": body, "task": task_id, "algorithm": algorithm, "steps": steps, "seed": seed,
             "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations,
-            "train_seconds": seconds, "evaluation": None,
+            **({"init_from": str(init_from)} if init_from else {}), "train_seconds": seconds, "evaluation": None,
             "made_by": f"xmorph expert train --morphology {body} --algo {algorithm} --steps {steps} --seed {seed}"
                        + (" --normalize-observations" if normalize_observations else "")
+                       + (f" --init-from {init_from}" if init_from else "")
                        + "".join(f" --hyper {k}={v}" for k, v in algorithm_kwargs.items())}
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")  # load_expert_policy reads it
     info["evaluation"] = _evaluate(load_expert_policy(out / "expert.zip"), body, episodes)  # as users will load it
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
     env.close()
     return info
+
+
+def _continue_expert(path: Path, cls, env, settings: dict[str, Any]):
+    """The model of a finished expert, to train on (`init_from`), and the seconds already spent on it."""
+    try:
+        info = json.loads((path.parent / "expert.json").read_text())
+    except (OSError, ValueError):
+        raise XmorphError(f"--init-from {path}: no expert.json beside it") from None
+    for key in ("body", "algorithm", "seed", "algorithm_kwargs"):
+        if info.get(key) != settings[key]:
+            raise XmorphError(f"--init-from {path} was trained with {key} {info.get(key)!r}, not "
+                              f"{settings[key]!r}; continue it with the same settings")
+    if info.get("normalize_observations", False) != settings["normalize_observations"]:
+        raise XmorphError(f"--init-from {path}: normalize_observations differs")
+    if info["steps"] >= settings["steps"]:
+        raise XmorphError(f"--init-from {path} has {info['steps']} steps already; ask for more with --steps")
+    if settings["normalize_observations"]:
+        _load_obs_normalization(env, path.parent / OBS_NORMALIZATION)
+    model = cls.load(path, env=env, device="cpu")
+    model.set_random_seed(settings["seed"])
+    if hasattr(model, "learning_starts"):  # the replay buffer was not saved with the expert: fill it anew
+        model.learning_starts += model.num_timesteps
+    print(f"continuing {path} from {model.num_timesteps} to {settings['steps']} steps")
+    return model, float(info.get("train_seconds", 0.0))
 
 
 def _checkpoint(folder: Path, settings: dict[str, Any], every: int, seconds):
