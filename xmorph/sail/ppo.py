@@ -60,11 +60,6 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     kl_coef: float = 1.0
     """lambda in Eq. 7: the weight of KL(pi || prior); 0 switches the prior off."""
-    normalize_advantages: bool = True
-    """Standardise the advantages of each minibatch (as SB3 and most PPO code do). It makes the policy step the
-    same size whatever the reward's scale, also when the reward carries no signal: then the step is the value
-    net's noise, and only the KL term opposes it. Off, the step scales with the reward (`reward_scale`), so
-    lambda weighs the reward against the prior as Eq. 7 reads."""
     target_kl: float | None = None
     """Stop the epochs of an update once the minibatch KL(pi_old || pi) passes 1.5 x this (as Stable-Baselines3
     does); None runs every epoch. Without it the policy can run away within one update when the reward (a critic
@@ -155,8 +150,7 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
                 kl_passed = True
                 break
             adv = batch.advantages[idx]
-            if cfg.normalize_advantages and len(idx) > 1:
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(idx) > 1 else adv
             surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
             kl_prior = gaussian_kl(mean, log_std.exp(), batch.prior_mean[idx], batch.prior_std[idx]).mean()
             value_loss = (ac.v(obs) - batch.returns[idx]).pow(2).mean()
