@@ -73,13 +73,15 @@ def config_to_dict(config: Any) -> dict[str, Any]:
 
 
 def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
-    """The inverse of `config_to_dict` for configs holding a `PPOConfig` and tuple fields; unknown keys
-    (from an older version's run folder) are ignored. A partial ``ppo`` mapping overrides only its fields of
+    """The inverse of `config_to_dict` for configs holding a `PPOConfig` and tuple fields; unknown keys, also
+    inside ``ppo`` (from another version's run folder), are ignored. A partial ``ppo`` mapping overrides only its fields of
     the config's own PPO defaults (e.g. GAIL's ``kl_coef=0`` stays when a suite sets ``target_kl``)."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs = {k: v for k, v in data.items() if k in fields}
     if isinstance(kwargs.get("ppo"), dict):
-        kwargs["ppo"] = dataclasses.replace(fields["ppo"].default_factory(), **kwargs["ppo"])
+        ppo = fields["ppo"].default_factory()
+        known = {f.name for f in dataclasses.fields(ppo)}
+        kwargs["ppo"] = dataclasses.replace(ppo, **{k: v for k, v in kwargs["ppo"].items() if k in known})
     for name, value in kwargs.items():
         if isinstance(value, list) and isinstance(fields[name].default, tuple):
             kwargs[name] = tuple(value)
