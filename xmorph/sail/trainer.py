@@ -121,8 +121,9 @@ class SAILConfig(RunConfig):
     transfer mode: a behavioural-cloning policy of the demonstrations' actions, with sigma noise; needs a shared
     action space and expert actions); 'auto': 'bc' for a mismatch body (another body's dynamics, the expert's
     actions), else 'random'. The init it gives (the prior-pretrained policy, 20 episodes, seed 0; random /
-    prior / bc): heavy_swimmer 1.6 / 29.9 / 137.9, light_swimmer -5.5 / 34.3 / 44.6, disabled_swimmer
-    9.7 / 33.1 / 135.0 (benchmarks/results/mismatch_explore.json)."""
+    prior / bc), with the previous swimmer expert (return 180.8): heavy_swimmer 1.6 / 29.9 / 137.9,
+    light_swimmer -5.5 / 34.3 / 44.6, disabled_swimmer 9.7 / 33.1 / 135.0
+    (benchmarks/results/mismatch_explore.json)."""
     explore_hold: int = 5
     inverse_from_demos: bool = True
     """Also pre-train g on the demonstrations when the expert has the imitator's body (Algorithm 1, line 2)."""
@@ -142,10 +143,10 @@ class SAILConfig(RunConfig):
     """Std of the action prior N(g(s, f(s)), sigma^2), and of the policy pre-trained onto it. None: the paper's
     0.1, except for a mismatch body (another body's dynamics in the full state space): 0.3, the std the
     baselines' policies start from: at 0.1, PPO's first updates from the pre-trained policy move it by several
-    nats and the heavy swimmer's return collapsed (300k steps, seed 0, heavy / light / disabled swimmer: 25.3 /
-    54.9 / 113.7 with 0.1, 134.0 / 56.9 / 99.4 with 0.3; the last two within their runs' swings;
-    benchmarks/results/mismatch_swimmer{,_sail_sigma03}.md). Across bodies, 0.1 is the shipped controller's
-    own std."""
+    nats and the heavy swimmer's return collapsed (300k steps, seed 0, heavy / light / disabled swimmer, with
+    the previous swimmer expert (return 180.8): 25.3 / 54.9 / 113.7 with 0.1, 134.0 / 56.9 / 99.4 with 0.3, the
+    last two within their runs' swings; benchmarks/results/mismatch_swimmer{,_sail_sigma03}.md at commit
+    f09123e). Across bodies, 0.1 is the shipped controller's own std."""
     pretrain_updates: int = 2000
     pretrain_lr: float = 1e-3
     """Adam's step size when the policy is pre-trained onto the prior (Section 4.5)."""
