@@ -4,8 +4,8 @@ against issue #5's targets: SAIL at the paper's percent of expert, and SAIL abov
     python -m benchmarks.mismatch_summary mismatch_swimmer mismatch_ant
 
 Each argument names a result written by `python -m benchmarks.mismatch` (benchmarks/results/<name>.json); a
-later file's row replaces an earlier file's row for the same (imitator, method), so a rerun of some cells (here
-e.g. SAIL alone with another setting) stands in for the older ones. Every row keeps the file it came from, and
+later file's row replaces an earlier file's row for the same (imitator, method), so a rerun of some cells
+(e.g. SAIL alone with another setting) stands in for the older ones. Every row keeps the file it came from, and
 that file holds the command, commit and budget of its cells. Nothing is trained or evaluated here.
 """
 
