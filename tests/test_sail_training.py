@@ -186,9 +186,10 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
 
 
 def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_path):
-    """g of a heavy swimmer learnt from random actions never sees it swim (its init scores 1.6 against 137.9
-    with BC exploration, see `SAILConfig.explore`); exploring by a BC policy of the committed swimmer expert's
-    demonstrations does: the explored states move forward at the expert's speed, random ones do not."""
+    """g of a heavy swimmer learnt from random actions never sees it swim (with the previous swimmer expert its
+    init scored 1.6 against 137.9 with BC exploration, see `SAILConfig.explore`); exploring by a BC policy of the
+    committed swimmer expert's demonstrations does: the explored states move forward at about half the expert's
+    speed (the heavier body is slower), random ones barely move."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy
     from xmorph.registration import make_task_env
@@ -207,5 +208,5 @@ def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_p
         speeds[explore] = float(trainer._explored_states[:, 3].mean())  # x velocity of the tip
         trainer.task.close()
     expert_speed = float(np.concatenate([d.states[:, 3] for d in demos]).mean())
-    assert speeds["bc"] > 0.5 * expert_speed > 0.05 and abs(speeds["random"]) < 0.25 * expert_speed, (speeds,
-                                                                                                      expert_speed)
+    assert speeds["bc"] > 0.35 * expert_speed > 0.05 and abs(speeds["random"]) < 0.1 * expert_speed, (speeds,
+                                                                                                       expert_speed)
