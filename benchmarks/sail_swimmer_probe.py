@@ -22,7 +22,7 @@ import numpy as np
 from benchmarks.common import record_start, write_result
 
 ROOT = Path("runs/probe")
-DEMOS = "runs/suite-mismatch-swimmer-s9/demos/xmorph/swimmer-expert-v0"  # recorded by mismatch_swimmer.json's suite run
+DEMOS = "runs/suite-mismatch-swimmer-s9/demos/xmorph/swimmer-expert-v0"  # mismatch_swimmer.json's suite run
 
 
 def run(name: str, iterations: int, fields: dict, imitator: str, demos: str, env_reward: bool) -> None:

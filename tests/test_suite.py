@@ -9,8 +9,9 @@ import pytest
 
 
 def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
-    """A tiny swimmer expert (on normalised observations, as the committed one), then SAIL and BC for the light swimmer as two Ray tasks: the table has both rows
-    with the expert's return and the paper's figure; run again, the finished cells are not retrained."""
+    """A tiny swimmer expert (on normalised observations, as the committed one), then SAIL and BC for the light
+    swimmer as two Ray tasks: the table has both rows with the expert's return and the paper's figure; run again,
+    the finished cells are not retrained."""
     code, _, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
                        "--normalize-observations", "--out", str(tmp_path / "experts" / "swimmer"))
     assert code == 0, err

@@ -74,8 +74,8 @@ def config_to_dict(config: Any) -> dict[str, Any]:
 
 def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
     """The inverse of `config_to_dict` for configs holding a `PPOConfig` and tuple fields; unknown keys, also
-    inside ``ppo`` (from another version's run folder), are ignored. A partial ``ppo`` mapping overrides only its fields of
-    the config's own PPO defaults (e.g. GAIL's ``kl_coef=0`` stays when a suite sets ``target_kl``)."""
+    inside ``ppo`` (from another version's run folder), are ignored. A partial ``ppo`` mapping overrides only its
+    fields of the config's own PPO defaults (e.g. GAIL's ``kl_coef=0`` stays when a suite sets ``target_kl``)."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     kwargs = {k: v for k, v in data.items() if k in fields}
     if isinstance(kwargs.get("ppo"), dict):
