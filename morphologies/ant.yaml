@@ -9,6 +9,7 @@ env_kwargs:
   reset_noise_scale: 0.0                              # as AntMaze_*-v5
 frame_skip: 5
 task: Ant-v5           # the standard Gymnasium task of this body (dynamics-mismatch suite)
+task_state_dims: 27    # Ant-v5 observes qpos[2:] and qvel (27), then 78 contact forces: not state
 root_joint: root
 goal:
   index: [0, 1]

@@ -100,3 +100,19 @@ def test_dataset_that_does_not_fit_the_expert_says_which(point_demos, tmp_path):
 def test_missing_dataset_is_a_clear_error(tmp_path):
     with pytest.raises(XmorphError, match="no Minari dataset"):
         load_demos(tmp_path / "nothing-here")
+
+
+def test_flat_ant_demos_keep_observations_and_state_without_contact_forces(tmp_path):
+    """An Ant-v5 dataset keeps the 105-d observations the policy sees; its states are the first 27 (qpos[2:],
+    qvel), as `Morphology.task_state_dims` says."""
+    from xmorph.demos import rollout
+    from xmorph.policy import RandomPolicy
+
+    env = xmorph.make_task_env("ant", max_episode_steps=15)
+    policy = RandomPolicy(env.action_space, seed=0)
+    demos = [rollout(env, policy, seed=k) for k in range(2)]
+    save_minari(demos, "xmorph/ant-flat-test-v0", env, tmp_path)
+    loaded = load_demos(tmp_path, expert="ant", flat=True)
+    env.close()
+    assert len(loaded) == 2 and loaded[0].policy_inputs().shape == (16, 105)
+    np.testing.assert_allclose(loaded[0].states, demos[0].observations[:, :27])

@@ -81,3 +81,31 @@ def test_mismatch_bodies_run_the_standard_gymnasium_task(name, task, obs_dim):
 def test_a_body_without_a_task_says_so():
     with pytest.raises(xmorph.XmorphError, match="names no standard task"):
         xmorph.make_task_env("point")
+
+
+@pytest.mark.parametrize("name, state_dim", [("heavy_ant", 27), ("light_ant", 27), ("disabled_ant", 27),
+                                             ("heavy_swimmer", 8)])
+def test_the_task_state_leaves_out_the_ants_contact_forces(name, state_dim):
+    """The ant family's state is qpos[2:] and qvel (27 entries); the 78 contact forces that Ant-v5 observes
+    after them stay in the policy's input only. A swimmer's state is its whole observation."""
+    from xmorph.tasks import GymTask
+
+    task = GymTask(name)
+    obs, _ = task.env.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = task.env.step(task.env.action_space.sample())
+    mj = task.env.unwrapped
+    assert task.state_dim == state_dim and task.obs_dim == obs.shape[0]
+    np.testing.assert_allclose(task.state(obs), np.concatenate([mj.data.qpos[2:], mj.data.qvel])[:state_dim])
+    np.testing.assert_array_equal(task.states_from_inputs(np.stack([obs, obs])), np.stack([task.state(obs)] * 2))
+    task.close()
+
+
+def test_task_state_dims_is_checked():
+    with pytest.raises(xmorph.XmorphError, match="task_state_dims"):
+        xmorph.register_morphology(name="bad_ant", base="ant", task_state_dims=0)
+    xmorph.register_morphology(name="wide_ant", base="ant", task_state_dims=200)
+    from xmorph.tasks import GymTask
+
+    with pytest.raises(xmorph.XmorphError, match="more than the 105"):
+        GymTask("wide_ant")

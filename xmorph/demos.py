@@ -48,13 +48,19 @@ class Trajectory:
     """Metres per maze cell for this body: positions = achieved_goals / cell_size."""
     goal_in_observation: bool = True
     """Whether `observations` already contain x, y (point) or not (ant); decides what `states` is."""
+    state_dims: int | None = None
+    """A flat episode's state is its observations' first `state_dims` entries (None: all; see
+    `Morphology.task_state_dims`)."""
 
     def __len__(self) -> int:
         return len(self.actions)
 
     @property
     def states(self) -> np.ndarray:
-        """The body's full state over time: x, y (metres) followed by the rest of the observation."""
+        """The body's full state over time: x, y (metres) followed by the rest of the observation; in a
+        standard Gymnasium task, the observation's first `state_dims` entries."""
+        if self.desired_goals is None:
+            return self.observations[:, :self.state_dims]
         return body_states(self.observations, self.achieved_goals, self.goal_in_observation)
 
     def policy_inputs(self) -> np.ndarray:
@@ -304,6 +310,7 @@ def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: 
 
 def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> list[Trajectory]:
     from xmorph.registration import make_task_env
+    from xmorph.tasks import task_state_dims
 
     probe = make_task_env(expert)
     obs_dim, act_dim = probe.observation_space.shape[0], probe.action_space.shape[0]
@@ -316,6 +323,7 @@ def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> lis
         raise XmorphError(f"dataset {folder}: observation has {space.shape[0]} dims and action "
                           f"{dataset.action_space.shape[0]}, but expert {expert!r} observes {obs_dim} and acts "
                           f"with {act_dim} in its standard task")
+    state_dims = task_state_dims(expert, obs_dim)
     trajectories = []
     for ep in dataset.iterate_episodes():
         if len(ep.actions) < min_length - 1:
@@ -325,7 +333,7 @@ def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> lis
             observations=observations, achieved_goals=None, desired_goals=None, positions=None,
             actions=np.asarray(ep.actions, dtype=np.float64).reshape(len(ep.actions), -1),
             rewards=np.asarray(ep.rewards, dtype=np.float64), success=np.zeros(len(observations), bool),
-            terminated=bool(ep.terminations[-1]), truncated=bool(ep.truncations[-1])))
+            terminated=bool(ep.terminations[-1]), truncated=bool(ep.truncations[-1]), state_dims=state_dims))
     if not trajectories:
         raise XmorphError(f"dataset {folder} has no episodes")
     return trajectories

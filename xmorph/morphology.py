@@ -89,6 +89,12 @@ class Morphology:
     task: str | None = None
     """The body's standard Gymnasium task (e.g. ``Ant-v5``): `xmorph.make_task_env` runs it on this body's
     compiled XML, ``gym.make(task, xml_file=...)``; the dynamics-mismatch suite uses it."""
+    task_state_dims: int | None = None
+    """How many leading entries of the task's observation are the body's state (what SAIL's critic, state
+    predictor and inverse model and the GAIL/AIRL discriminators compare); None: all of them. Ant-v5 observes
+    27 entries of qpos and qvel and then 78 contact forces, which are not state: they follow from state and
+    action and scale with the body's mass, so a critic on them separates a heavy ant from the expert whatever it
+    does. The paper's Ant-v2 under mujoco-py 2 observed them as zeros (openai/gym#1636, #2593)."""
     modify: Mapping[str, Any] = field(default_factory=dict)
     base: str | None = None
     description: str = ""
@@ -163,6 +169,7 @@ class Morphology:
             "goal_index": list(self.goal_index),
             "maze_cell_size": self.maze_cell_size,
             "task": self.task,
+            "task_state_dims": self.task_state_dims,
             "modify": dict(self.modify),
         }
 
@@ -294,6 +301,10 @@ def morphology_from_dict(data: dict[str, Any], source: str) -> Morphology:
                 raise SpecError(source, shown, f"must be a number, got {data[key]!r}") from None
     if data.get("frame_skip", 1) < 1:
         raise SpecError(source, "frame_skip", "must be >= 1")
+    dims = data.get("task_state_dims")
+    if dims is not None and (isinstance(dims, bool) or not isinstance(dims, int) or dims < 1):
+        raise SpecError(source, "task_state_dims", f"must be a whole number >= 1 (or left out: the whole "
+                                                   f"observation), got {dims!r}")
     if data.get("maze_cell_size", 1.0) <= 0:
         raise SpecError(source, "maze.cell_size", "must be > 0")
     gi = data.get("goal_index", (0, 1))

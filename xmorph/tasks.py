@@ -84,17 +84,19 @@ class GymTask:
         if not isinstance(self.env.observation_space, gym.spaces.Box):
             raise XmorphError(f"{self.env.spec.id}: a GymTask needs flat (Box) observations")
         self.time_limit = self.env.spec.max_episode_steps
-        self.obs_dim = self.state_dim = self.env.observation_space.shape[0]
+        self.obs_dim = self.env.observation_space.shape[0]
         self.act_dim = self.env.action_space.shape[0]
+        self.state_dim = task_state_dims(body, self.obs_dim) if task is None else self.obs_dim
 
     def inputs(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(obs, dtype=np.float64)
 
     def state(self, obs: np.ndarray) -> np.ndarray:
-        return np.asarray(obs, dtype=np.float64)
+        """The body's state: the observation's first `state_dim` entries (the policy sees all of them)."""
+        return np.asarray(obs, dtype=np.float64)[..., :self.state_dim]
 
     def states_from_inputs(self, inputs: np.ndarray) -> np.ndarray:
-        return inputs
+        return inputs[..., :self.state_dim]
 
     def goals_from_inputs(self, inputs):
         raise XmorphError("a Gymnasium task has no goal: use a predictor without goal conditioning")
@@ -116,6 +118,19 @@ class GymTask:
     def close(self) -> None:
         self.env.close()
         self.eval_env.close()
+
+
+def task_state_dims(body: str, obs_dim: int) -> int:
+    """How many leading entries of the body's standard-task observation are its state (`Morphology.task_state_dims`,
+    default all `obs_dim`)."""
+    from xmorph.morphology import get_morphology
+
+    morph = get_morphology(body)
+    dims = morph.task_state_dims or obs_dim
+    if dims > obs_dim:
+        raise XmorphError(f"morphology {morph.name!r}: task_state_dims {dims} is more than the {obs_dim} entries "
+                          f"its task {morph.task} observes")
+    return dims
 
 
 def make_task(body: str, maze: str | None) -> MazeTask | GymTask:
