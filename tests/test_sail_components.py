@@ -201,8 +201,7 @@ def test_a_failure_counts_as_staying_failed_for_ever():
     from xmorph.policy import flatten_goal_obs
     from xmorph.registration import make_maze_env
     from xmorph.sail.ppo import ActorCritic
-    from xmorph.sail.rollout import collect
-    from xmorph.sail.trainer import absorb_failures
+    from xmorph.sail.rollout import absorb_failures, collect
 
     env = make_maze_env("ant", "umaze")
     ac = ActorCritic(31, 8, hidden=(8,), cell_size=4.0, init_log_std=0.5)  # wide noise: the ant soon flips

@@ -95,6 +95,8 @@ def _final_policy(run_dir: Path):
 
 
 def _behavioural_cloning(config: dict[str, Any], run_dir: Path):
+    import torch
+
     from xmorph.baselines.bc import BCConfig, behavioural_cloning
     from xmorph.policy import save_policy
     from xmorph.sail.ppo import ActorCritic
@@ -103,6 +105,7 @@ def _behavioural_cloning(config: dict[str, Any], run_dir: Path):
     task = make_task(config["imitator"], config.get("maze"))
     demos = expert_demonstrations(config["expert"], config["imitator"], config.get("maze"), config.get("demos"),
                                   config.get("num_demos", 50), config.get("demo_noise", 0.1), config.get("seed", 0))
+    torch.manual_seed(config.get("seed", 0))  # the policy's initial weights too: a BC cell gives one result
     ac = ActorCritic(task.obs_dim, task.act_dim, hidden=tuple(config.get("hidden", (256, 256, 256))),
                      cell_size=task.cell_size, goal_input=task.goal_input)
     behavioural_cloning(demos, ac, BCConfig(updates=config.get("updates", 5000), seed=config.get("seed", 0)))

@@ -34,7 +34,7 @@ from xmorph.policy import policy_entry
 from xmorph.runs import Run, Stateful
 from xmorph.sail.nets import Normalizer, as_tensor, mlp
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update
-from xmorph.sail.rollout import collect, ppo_batch
+from xmorph.sail.rollout import absorb_failures, collect, ppo_batch
 from xmorph.tasks import expert_demonstrations, make_task
 
 METHODS = ("gail", "airl")
@@ -61,6 +61,12 @@ class AdversarialConfig(RunConfig):
     grad_penalty: float = 1.0
     """Gradient penalty on the discriminator at the expert's data (keeps the reward smooth, as in DAC/GAIL
     implementations); 0 switches it off."""
+    absorbing_failures: bool = True
+    """A failure that ends the episode (an ant falling) counts as staying in the failed state for ever, as in
+    SAIL (`SAILConfig.absorbing_failures`). AIRL's reward, the logit, turns negative once the discriminator
+    learns, and then falling early pays: without this its ants fell within 8-20 steps in the suite's cells
+    (benchmarks/results/mismatch_ant.json, mismatch_heavy_ant_contact_forces.json). GAIL's reward is positive,
+    so for it the failed state's reward (near 0) changes little."""
     hidden: tuple[int, ...] = (256, 256, 256)
     init_log_std: float = float(np.log(0.3))
     value_warmup: int = 5
@@ -127,6 +133,8 @@ class AdversarialTrainer:
         self.demos = expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos,
                                            cfg.demo_noise, cfg.seed)
         self.expert = _expert_transitions(self.demos, self.task)
+        # what the policy saw at those states (the ant's states leave out the contact forces it observes)
+        self.expert_inputs = as_tensor(np.concatenate([d.policy_inputs()[:-1] for d in self.demos]))
         if cfg.method == "gail" and self.expert["a"].shape[1] != self.task.act_dim:
             raise XmorphError("GAIL discriminates state-action pairs: the expert must act in the imitator's "
                               "action space (use AIRL or SAIL across bodies)")
@@ -161,7 +169,7 @@ class AdversarialTrainer:
                         "s_next": as_tensor(self.task.states_from_inputs(rollout.next_obs)),
                         "done": as_tensor(rollout.terminated), "log_pi": as_tensor(rollout.log_probs)}
             disc_loss = self.update_discriminator(imitator, gen)
-            rewards = self.disc.reward(**imitator).numpy().astype(np.float32)
+            rewards = self.relabel_rewards(imitator, rollout.failed)
             batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo)
             stats = ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
                                update_policy=self.iteration > cfg.value_warmup)
@@ -178,6 +186,13 @@ class AdversarialTrainer:
         bar.close()
         return self.run.metrics()[-1]
 
+    def relabel_rewards(self, imitator: dict[str, torch.Tensor], failed: np.ndarray) -> np.ndarray:
+        """The discriminator's reward for each transition, a failed step's absorbed (`absorbing_failures`)."""
+        rewards = self.disc.reward(**imitator).numpy().astype(np.float32)
+        if self.cfg.absorbing_failures:
+            rewards = absorb_failures(rewards, failed, self.cfg.ppo.gamma)
+        return rewards
+
     def update_discriminator(self, imitator: dict[str, torch.Tensor], gen: torch.Generator) -> float:
         """Logistic loss, expert = 1, imitator = 0, plus a gradient penalty at the expert's states."""
         total = 0.0
@@ -189,7 +204,7 @@ class AdversarialTrainer:
             imi = {k: v[ii] for k, v in imitator.items()}
             exp["s"] = exp["s"].clone().requires_grad_(self.cfg.grad_penalty > 0)
             with torch.no_grad():  # AIRL needs log pi(a|s) of the expert's actions under the current policy
-                exp["log_pi"] = self._log_pi(exp["s"].detach(), exp["a"]) if self.cfg.method == "airl" \
+                exp["log_pi"] = self._log_pi(self.expert_inputs[ie], exp["a"]) if self.cfg.method == "airl" \
                     else torch.zeros(len(ie))
             le, li = self.disc.logits(**exp), self.disc.logits(**imi)
             loss = F.binary_cross_entropy_with_logits(le, torch.ones_like(le)) + \
@@ -203,9 +218,9 @@ class AdversarialTrainer:
             total += float(loss.detach())
         return total / max(self.cfg.disc_steps, 1)
 
-    def _log_pi(self, states: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """log pi(a|s); on a Gymnasium task the body state is the policy's input."""
-        mean, log_std = self.ac.policy(states)
+    def _log_pi(self, inputs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """log pi(a|s), from the policy's inputs at s."""
+        mean, log_std = self.ac.policy(inputs)
         return gaussian_log_prob(actions, mean, log_std)
 
     def evaluate(self) -> dict[str, Any]:

@@ -102,3 +102,12 @@ def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOCo
     return Batch(obs=obs, actions=torch.as_tensor(rollout.actions), log_probs=torch.as_tensor(rollout.log_probs),
                  advantages=torch.as_tensor(adv), returns=torch.as_tensor(returns), prior_mean=prior_mean,
                  prior_std=prior_std)
+
+
+def absorb_failures(rewards: np.ndarray, failed: np.ndarray, gamma: float) -> np.ndarray:
+    """Rewards where a failed step's reward r is received for ever after: r / (1 - gamma).
+
+    A learned imitation reward (SAIL's Wasserstein reward, AIRL's logit) is negative on average on the
+    imitator's states, so without this, ending an episode by falling over pays: the reward bias that Kostrikov
+    et al.'s absorbing states remove in adversarial imitation (`SAILConfig.absorbing_failures`)."""
+    return np.where(failed > 0, rewards / (1.0 - gamma), rewards).astype(np.float32)

@@ -36,7 +36,7 @@ from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transiti
 from xmorph.sail.nets import as_tensor
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, ppo_update
 from xmorph.sail.prior import ActionPrior
-from xmorph.sail.rollout import Rollout, collect, ppo_batch
+from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
@@ -537,12 +537,6 @@ class SAILTrainer:
         self.pretrain_env_steps = state["pretrain_env_steps"]
         self.timings = dict(state["timings"])
         return True
-
-
-def absorb_failures(rewards: np.ndarray, failed: np.ndarray, gamma: float) -> np.ndarray:
-    """Rewards where a failed step's reward r is received for ever after: r / (1 - gamma) (see
-    `SAILConfig.absorbing_failures`)."""
-    return np.where(failed > 0, rewards / (1.0 - gamma), rewards).astype(np.float32)
 
 
 def _mean(xs: list[bool]) -> float:
