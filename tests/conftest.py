@@ -18,3 +18,23 @@ def cli(capsys):
         return code, out.out, out.err
 
     return run
+
+
+@pytest.fixture
+def random_flat_dataset(tmp_path):
+    """``make(body, steps=None)``: a Minari dataset of one random-action episode of the body's standard task
+    (at most `steps` steps); returns its folder."""
+    import numpy as np
+
+    from xmorph.demos import rollout, save_minari
+    from xmorph.registration import make_task_env
+
+    def make(body: str, steps: int | None = None):
+        env = make_task_env(body, **({"max_episode_steps": steps} if steps else {}))
+        rng = np.random.default_rng(0)
+        folder = save_minari([rollout(env, lambda obs: rng.uniform(-1, 1, env.action_space.shape), seed=0)],
+                             f"test/{body}-random-v0", env, tmp_path / f"data-{body}")
+        env.close()
+        return folder
+
+    return make

@@ -57,24 +57,17 @@ def test_gail_runs_resumes_and_bc_init_starts_from_bc(tmp_path):
     assert more["step"] == 3 and steps == [0, 1, 2, 3]
 
 
-def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path):
+def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path, random_flat_dataset):
     from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
-    from xmorph.demos import rollout, save_minari
-    from xmorph.registration import make_task_env
 
-    env = make_task_env("swimmer")
-    rng = np.random.default_rng(0)
-    folder = save_minari([rollout(env, lambda obs: rng.uniform(-1, 1, 2), seed=0)], "test/swimmer-v0", env,
-                         tmp_path / "data")
+    folder = random_flat_dataset("swimmer")
     cfg = AdversarialConfig(method="airl", expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder),
                             iterations=1, steps_per_iteration=256, disc_steps=3, hidden=(16,), eval_every=1,
                             eval_episodes=1)
     metrics = train_adversarial(cfg, tmp_path / "run", progress=False)
     assert np.isfinite(metrics["eval/mean_return"]) and np.isfinite(metrics["disc_loss"])
     # the ant's policy sees 105 entries, its state (the discriminator's input) is 27 of them
-    env = make_task_env("ant", max_episode_steps=30)
-    folder = save_minari([rollout(env, lambda obs: rng.uniform(-1, 1, 8), seed=0)], "test/ant-v0", env,
-                         tmp_path / "ant-data")
+    folder = random_flat_dataset("ant", steps=30)
     cfg = AdversarialConfig(method="airl", expert="ant", imitator="light_ant", maze=None, demos=str(folder),
                             iterations=1, steps_per_iteration=128, disc_steps=2, hidden=(16,), eval_every=1,
                             eval_episodes=1)
@@ -85,19 +78,15 @@ def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path):
 
 
 @pytest.mark.parametrize("method", ["gail", "airl"])
-def test_adversarial_rewards_absorb_a_failure_like_sails(method, tmp_path):
+def test_adversarial_rewards_absorb_a_failure_like_sails(method, tmp_path, random_flat_dataset):
     """A step that ends its episode in a failure (a fall) is worth its reward for ever after, r / (1 - gamma),
     with `absorbing_failures` (the default, as in SAIL); other steps keep the discriminator's reward."""
     from xmorph.baselines.adversarial import AdversarialConfig, AdversarialTrainer
-    from xmorph.demos import rollout, save_minari
-    from xmorph.registration import make_task_env
     from xmorph.runs import Run
     from xmorph.sail.nets import as_tensor
 
-    env = make_task_env("swimmer", max_episode_steps=20)
+    folder = random_flat_dataset("swimmer", steps=20)
     rng = np.random.default_rng(0)
-    folder = save_minari([rollout(env, lambda obs: rng.uniform(-1, 1, 2), seed=0)], "test/swimmer-absorb-v0", env,
-                         tmp_path / "data")
     s = as_tensor(rng.standard_normal((3, 8)))
     imitator = {"s": s, "a": as_tensor(rng.uniform(-1, 1, (3, 2))), "s_next": s + 0.1,
                 "done": as_tensor([0.0, 1.0, 0.0]), "log_pi": as_tensor([-1.0, -1.0, -1.0])}

@@ -89,20 +89,14 @@ def test_mismatch_summary_targets_need_every_baseline_beaten():
     assert not light["reaches_paper_percent"] and not light["beats_all_baselines"]
 
 
-def test_a_bc_cell_is_the_same_whatever_torch_drew_before(tmp_path):
+def test_a_bc_cell_is_the_same_whatever_torch_drew_before(tmp_path, random_flat_dataset):
     """Seeds fixed end to end: a BC cell's policy (initial weights included) depends on its seed only."""
-    import numpy as np
     import torch
 
-    from xmorph.demos import rollout, save_minari
     from xmorph.policy import load_policy_module
-    from xmorph.registration import make_task_env
     from xmorph.suite import _behavioural_cloning
 
-    env = make_task_env("swimmer", max_episode_steps=20)
-    rng = np.random.default_rng(0)
-    folder = save_minari([rollout(env, lambda obs: rng.uniform(-1, 1, 2), seed=0)], "test/swimmer-bc-v0", env,
-                         tmp_path / "data")
+    folder = random_flat_dataset("swimmer", steps=20)
     config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None, "demos": str(folder), "seed": 3,
               "updates": 5, "hidden": [16]}
     weights = []
