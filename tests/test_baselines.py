@@ -80,7 +80,7 @@ def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path, random_flat_da
 @pytest.mark.parametrize("method", ["gail", "airl"])
 def test_adversarial_rewards_absorb_a_failure_like_sails(method, tmp_path, random_flat_dataset):
     """A step that ends its episode in a failure (a fall) is worth its reward for ever after, r / (1 - gamma),
-    with `absorbing_failures` (the default, as in SAIL); other steps keep the discriminator's reward."""
+    with `absorbing_failures` (as in SAIL); other steps keep the discriminator's reward."""
     from xmorph.baselines.adversarial import AdversarialConfig, AdversarialTrainer
     from xmorph.runs import Run
     from xmorph.sail.nets import as_tensor
@@ -99,6 +99,10 @@ def test_adversarial_rewards_absorb_a_failure_like_sails(method, tmp_path, rando
     np.testing.assert_allclose(rewards[True], rewards[False] * np.array([1.0, 1.0 / (1 - cfg.ppo.gamma), 1.0]),
                                rtol=1e-5)
     assert abs(rewards[False][1]) > 1e-6  # the test can tell the two apart
+    # by default only AIRL absorbs: GAIL's reward is positive, so a fall's reward for ever would pay falling
+    default = AdversarialTrainer(AdversarialConfig(method=method, expert="swimmer", imitator="swimmer", maze=None,
+                                                   demos=str(folder), hidden=(16,)), Run(tmp_path / "default"))
+    assert default.absorbs_failures == (method == "airl")
 
 
 def test_gail_discriminator_rewards_expert_like_pairs_more():

@@ -61,12 +61,15 @@ class AdversarialConfig(RunConfig):
     grad_penalty: float = 1.0
     """Gradient penalty on the discriminator at the expert's data (keeps the reward smooth, as in DAC/GAIL
     implementations); 0 switches it off."""
-    absorbing_failures: bool = True
-    """A failure that ends the episode (an ant falling) counts as staying in the failed state for ever, as in
-    SAIL (`SAILConfig.absorbing_failures`). AIRL's reward, the logit, turns negative once the discriminator
-    learns, and then falling early pays: without this its ants fell within 8-20 steps in the suite's cells
-    (benchmarks/results/mismatch_ant.json, mismatch_heavy_ant_contact_forces.json). GAIL's reward is positive,
-    so for it the failed state's reward (near 0) changes little."""
+    absorbing_failures: bool | None = None
+    """A failure that ends the episode (an ant falling) counts as staying in the failed state for ever: the
+    failed step's reward r becomes r / (1 - gamma), as in SAIL (`SAILConfig.absorbing_failures`). None: on for
+    AIRL, off for GAIL. AIRL's reward, the logit, turns negative once the discriminator learns, and then falling
+    early pays: without this its ants fell within 8-20 steps in the suite's cells
+    (benchmarks/results/mismatch_ant.json of 861201b, mismatch_heavy_ant_contact_forces.json). GAIL's reward
+    -log(1 - D) is positive, so r for ever would pay the fall instead (its light ant fell within 52 steps with
+    it, runs/suite-mismatch-ant-s10b); ending the episode already gives it the 0 that an absorbing state the
+    expert never visits would earn."""
     hidden: tuple[int, ...] = (256, 256, 256)
     init_log_std: float = float(np.log(0.3))
     value_warmup: int = 5
@@ -186,10 +189,15 @@ class AdversarialTrainer:
         bar.close()
         return self.run.metrics()[-1]
 
+    @property
+    def absorbs_failures(self) -> bool:
+        absorbing = self.cfg.absorbing_failures
+        return self.cfg.method == "airl" if absorbing is None else absorbing
+
     def relabel_rewards(self, imitator: dict[str, torch.Tensor], failed: np.ndarray) -> np.ndarray:
         """The discriminator's reward for each transition, a failed step's absorbed (`absorbing_failures`)."""
         rewards = self.disc.reward(**imitator).numpy().astype(np.float32)
-        if self.cfg.absorbing_failures:
+        if self.absorbs_failures:
             rewards = absorb_failures(rewards, failed, self.cfg.ppo.gamma)
         return rewards
 
