@@ -106,3 +106,17 @@ def test_a_bc_cell_is_the_same_whatever_torch_drew_before(tmp_path, random_flat_
         weights.append(load_policy_module(tmp_path / f"cell{k}" / "checkpoints" / "latest.pt").state_dict())
     for name, value in weights[0].items():
         torch.testing.assert_close(value, weights[1][name], msg=name)
+
+
+def test_a_failing_cell_does_not_stop_the_others(tmp_path, random_flat_dataset):
+    """One cell raises; the other still runs to its result, and the suite then says which cell failed."""
+    from xmorph.suite import Cell, run_cells
+
+    config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None,
+              "demos": str(random_flat_dataset("swimmer", steps=20)), "seed": 0, "updates": 5, "hidden": [16]}
+    cells = [Cell("broken", "no_such_method"), Cell("fine", "bc", config, eval_episodes=1)]
+    from xmorph.errors import XmorphError
+
+    with pytest.raises(XmorphError, match=r"1 of 2 cells failed \(broken\).*unknown method"):
+        run_cells(cells, tmp_path / "cells", num_cpus=1)
+    assert (tmp_path / "cells" / "fine" / "result.json").is_file()

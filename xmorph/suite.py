@@ -128,12 +128,23 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
             ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
     try:
         task = ray.remote(num_cpus=1)(run_cell)
-        futures = [task.remote(cell, str(Path(root).resolve())) for cell in cells]
-        results = []
-        for cell, future in zip(cells, futures):
-            results.append(ray.get(future))
-            print(f"done: {cell.name}", flush=True)
-        return results
+        futures = {task.remote(cell, str(Path(root).resolve())): cell for cell in cells}
+        results, failed = {}, {}
+        pending = list(futures)
+        while pending:  # as cells finish, so that one failing cell does not stop the others
+            ready, pending = ray.wait(pending, num_returns=1)
+            cell = futures[ready[0]]
+            try:
+                results[cell.name] = ray.get(ready[0])
+                print(f"done: {cell.name}", flush=True)
+            except Exception as exc:  # a Ray task error wraps the cell's own
+                failed[cell.name] = getattr(exc, "cause", None) or exc
+                print(f"failed: {cell.name}: {failed[cell.name]}", flush=True)
+        if failed:
+            raise XmorphError(f"{len(failed)} of {len(cells)} cells failed ({', '.join(sorted(failed))}); the "
+                              f"others finished and are kept: fix the cause and run again to resume. First: "
+                              f"{next(iter(failed.values()))}")
+        return [results[cell.name] for cell in cells]
     finally:
         if started:
             ray.shutdown()
