@@ -1,0 +1,94 @@
+"""What a finished SAIL cell's Wasserstein critic looks at, from its final checkpoint (nothing is trained).
+
+    python -m benchmarks.critic_probe --suite runs/suite-mismatch-ant-s10 --imitator heavy_ant \
+        --demos runs/suite-mismatch-ant-s10/demos/xmorph/ant-expert-v0 --expert ant --methods sail \
+        --split 27 --name critic_probe_heavy_ant_contact_forces
+
+For each listed method's final policy in the same suite (`--methods`), `--episodes` seeded episodes on the
+imitator; their states are scored by the SAIL cell's critic: its Wasserstein estimate against the expert's
+states (lower is nearer the expert), and, with `--split K`, the share of the critic's squared input gradient
+(in its normalised coordinates) on the entries from K on, with their spread relative to the expert's. Also the
+largest |normalised input| of each policy on its own episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+import torch
+
+from benchmarks.common import record_start, write_result
+
+
+def _episodes(task, policy, episodes: int) -> tuple[np.ndarray, float]:
+    obs_list, returns = [], []
+    for k in range(episodes):
+        obs, _ = task.eval_env.reset(seed=10_000 + k)
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = task.eval_env.step(policy(obs))
+            obs_list.append(obs)
+            total, done = total + float(reward), terminated or truncated
+        returns.append(total)
+    return np.array(obs_list), float(np.mean(returns))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--suite", required=True)
+    parser.add_argument("--imitator", required=True)
+    parser.add_argument("--expert", required=True)
+    parser.add_argument("--demos", required=True)
+    parser.add_argument("--methods", nargs="+", default=["sail"])
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--split", type=int, default=None)
+    parser.add_argument("--name", required=True)
+    args = parser.parse_args()
+    record_start()
+    torch.set_num_threads(1)
+    from xmorph.demos import load_demos
+    from xmorph.policy import load_policy, load_policy_module
+    from xmorph.sail.critic import WassersteinCritic
+    from xmorph.tasks import GymTask
+
+    cells = f"{args.suite}/cells"
+    blob = torch.load(f"{cells}/{args.imitator}-sail-s{args.seed}/checkpoints/latest.pt", weights_only=False)
+    dim = blob["critic"]["normalizer.mean"].shape[0]
+    critic = WassersteinCritic(dim)
+    critic.load_state_dict(blob["critic"])
+    # the critic's input: the first `dim` observation entries (the whole observation for a cell of 105-d states)
+    expert = np.concatenate([d.observations[1:, :dim] for d in load_demos(args.demos, expert=args.expert, flat=True)])
+    expert_t = torch.as_tensor(expert, dtype=torch.float32)
+    task = GymTask(args.imitator)
+    out: dict[str, Any] = {}
+    for method in args.methods:
+        run = f"{cells}/{args.imitator}-{method}-s{args.seed}"
+        obs, mean_return = _episodes(task, load_policy(run), args.episodes)
+        states = torch.as_tensor(obs[:, :dim], dtype=torch.float32).requires_grad_(True)
+        grad, = torch.autograd.grad(critic(states).sum(), states)
+        grad2 = (grad * critic.normalizer.std).pow(2).mean(0).numpy()
+        module = load_policy_module(f"{run}/checkpoints/latest.pt")
+        z = (obs - module.normalizer.mean.numpy()) / module.normalizer.std.numpy()
+        row = {"mean_return": mean_return, "steps": int(len(obs)),
+               "wasserstein_to_expert": critic.wasserstein(expert_t, states.detach()),
+               "max_abs_normalised_policy_input": float(np.abs(z).max())}
+        if args.split is not None:
+            spread = obs[:, args.split:dim].std(0)
+            expert_spread = expert[:, args.split:].std(0)
+            moving = expert_spread > 1e-6
+            row.update(gradient_share_from_split=float(grad2[args.split:].sum() / grad2.sum()),
+                       entries_from_split=int(dim - args.split),
+                       median_spread_ratio_from_split=float(np.median(spread[moving] / expert_spread[moving])))
+        out[method] = row
+        print(method, {k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()})
+    task.close()
+    path = write_result(args.name, {"suite_folder": args.suite, "imitator": args.imitator, "critic_dim": dim,
+                                    "episodes": args.episodes, "methods": out})
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
