@@ -65,11 +65,11 @@ class AdversarialConfig(RunConfig):
     """A failure that ends the episode (an ant falling) counts as staying in the failed state for ever: the
     failed step's reward r becomes r / (1 - gamma), as in SAIL (`SAILConfig.absorbing_failures`). None: on for
     AIRL, off for GAIL. AIRL's reward, the logit, turns negative once the discriminator learns, and then falling
-    early pays: without this its ants fell within 8-20 steps in the suite's cells
-    (benchmarks/results/mismatch_ant.json of 861201b, mismatch_heavy_ant_contact_forces.json). GAIL's reward
-    -log(1 - D) is positive, so r for ever would pay the fall instead (its light ant fell within 52 steps with
-    it, runs/suite-mismatch-ant-s10b); ending the episode already gives it the 0 that an absorbing state the
-    expert never visits would earn."""
+    early pays: without this its heavy and light ants' episodes lasted 8-67 steps on average in the suite's
+    cells (benchmarks/results/mismatch_ant.json of 861201b, mismatch_heavy_ant_contact_forces.json). GAIL's
+    reward -log(1 - D) is positive, so r for ever would pay the fall instead (its light ant fell within 52 steps
+    with it, benchmarks/results/mismatch_ant_gail_absorbing.json); ending the episode already gives it the 0
+    that an absorbing state the expert never visits would earn."""
     hidden: tuple[int, ...] = (256, 256, 256)
     init_log_std: float = float(np.log(0.3))
     value_warmup: int = 5
