@@ -120,3 +120,71 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path, random_flat_dataset):
     with pytest.raises(XmorphError, match=r"1 of 2 cells failed \(broken\).*unknown method"):
         run_cells(cells, tmp_path / "cells", num_cpus=1)
     assert (tmp_path / "cells" / "fine" / "result.json").is_file()
+
+
+def _tiny_sail_cell(demos, iterations: int, **changes):
+    from xmorph.suite import Cell
+
+    config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None, "demos": str(demos), "seed": 0,
+              "iterations": iterations, "steps_per_iteration": 64, "explore": "random", "explore_steps": 128,
+              "predictor_epochs": 1, "inverse_pretrain_updates": 5, "pretrain_updates": 5, "inverse_updates": 5,
+              "eval_every": 100, "eval_episodes": 1, "hidden": [16], "value_warmup": 0, **changes}
+    return Cell("light_swimmer-sail-s0", "sail", config, eval_episodes=1)
+
+
+def test_a_larger_budget_extends_finished_cells_and_other_settings_are_refused(tmp_path, random_flat_dataset):
+    """A finished cell asked for again with more iterations resumes its run to the new budget, and ends where a run
+    of that budget from scratch ends; a changed setting or a smaller budget is an error, not the old result."""
+    import torch
+
+    from xmorph.errors import XmorphError
+    from xmorph.policy import load_policy_module
+    from xmorph.suite import run_cell
+
+    demos = random_flat_dataset("swimmer", steps=20)
+    run_cell(_tiny_sail_cell(demos, 1), tmp_path / "extended")
+    extended = run_cell(_tiny_sail_cell(demos, 2), tmp_path / "extended")
+    fresh = run_cell(_tiny_sail_cell(demos, 2), tmp_path / "fresh")
+    folder = tmp_path / "extended" / "light_swimmer-sail-s0"
+    assert [json.loads(line)["step"] for line in (folder / "metrics.jsonl").read_text().splitlines()] == [0, 1, 2]
+    assert extended["evaluation"] == fresh["evaluation"]
+    weights = [load_policy_module(tmp_path / d / "light_swimmer-sail-s0" / "checkpoints" / "latest.pt").state_dict()
+               for d in ("extended", "fresh")]
+    for name, value in weights[0].items():
+        torch.testing.assert_close(value, weights[1][name], msg=name)
+    with pytest.raises(XmorphError, match=r"other settings: ppo\.target_kl \(folder: None, asked: 0\.02\)"):
+        run_cell(_tiny_sail_cell(demos, 2, ppo={"target_kl": 0.02}), tmp_path / "extended")
+    with pytest.raises(XmorphError, match="other settings: sigma"):
+        run_cell(_tiny_sail_cell(demos, 2, sigma=0.5), tmp_path / "extended")
+    with pytest.raises(XmorphError, match="trained for 2 iterations, more than the 1"):
+        run_cell(_tiny_sail_cell(demos, 1), tmp_path / "extended")
+    assert run_cell(_tiny_sail_cell(demos, 2), tmp_path / "extended") == extended  # as asked: the result
+
+
+def test_a_bc_cell_is_checked_on_the_fields_it_reads_only(tmp_path, random_flat_dataset):
+    """A suite's PPO settings do not concern BC (its finished cell is kept); its own fields do."""
+    from xmorph.errors import XmorphError
+    from xmorph.suite import Cell, run_cell
+
+    config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None,
+              "demos": str(random_flat_dataset("swimmer", steps=20)), "seed": 0, "updates": 5, "hidden": [16]}
+    first = run_cell(Cell("bc", "bc", config, eval_episodes=1), tmp_path)
+    again = run_cell(Cell("bc", "bc", {**config, "ppo": {"target_kl": 0.02}, "iterations": 9}, eval_episodes=1),
+                     tmp_path)
+    assert again == first
+    with pytest.raises(XmorphError, match=r"other settings: updates \(folder: 5, asked: 6\)"):
+        run_cell(Cell("bc", "bc", {**config, "updates": 6}, eval_episodes=1), tmp_path)
+
+
+def test_a_suite_refuses_a_changed_cell_before_it_runs_any(tmp_path, random_flat_dataset):
+    from xmorph.errors import XmorphError
+    from xmorph.suite import Cell, run_cells
+
+    demos = random_flat_dataset("swimmer", steps=20)
+    config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None, "demos": str(demos), "seed": 0,
+              "updates": 5, "hidden": [16]}
+    run_cells([Cell("bc", "bc", config, eval_episodes=1)], tmp_path, num_cpus=1)
+    with pytest.raises(XmorphError, match="cell bc .* other settings: seed"):
+        run_cells([Cell("bc", "bc", {**config, "seed": 1}, eval_episodes=1),
+                   Cell("other", "bc", config, eval_episodes=1)], tmp_path, num_cpus=1)
+    assert not (tmp_path / "other").exists()

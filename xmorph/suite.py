@@ -2,9 +2,10 @@
 
 A cell is one (method, config) pair with its own run folder under the suite folder. A cell whose folder holds
 `result.json` is done and is not run again; a cell with a half-finished run resumes it; so a killed suite
-started again finishes only what is missing. Cells run as Ray tasks, one CPU each: a local Ray instance by
-default, or the cluster at `address` (``ray start --head`` on one machine, ``--address`` on the others), with no
-scheduling of our own. Each cell evaluates its final policy over `eval_episodes` episodes and records the mean
+started again finishes only what is missing, and one started again with a larger budget extends its cells'
+runs (a cell asked for with any other setting changed is refused, not answered with the old result). Cells run
+as Ray tasks, one CPU each: a local Ray instance by default, or the cluster at `address` (``ray start --head``
+on one machine, ``--address`` on the others), with no scheduling of our own. Each cell evaluates its final policy over `eval_episodes` episodes and records the mean
 and spread of the return (the standard tasks) or the success rate (mazes).
 
 The mismatch suite (the paper's appendix, Tables 4-5): every imitator in `MISMATCH` against the expert of its
@@ -22,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from xmorph.errors import XmorphError
 from xmorph.runs import atomic_write_text
@@ -33,6 +35,8 @@ PAPER = {"disabled_ant": (3305.71, 6190.90), "heavy_ant": (5608.47, 6190.90), "l
          "disabled_swimmer": (287.71, 332.88), "heavy_swimmer": (286.4, 332.88),
          "light_swimmer": (342.61, 332.88)}
 METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
+#: The config fields a BC cell reads (`_behavioural_cloning`); a suite's other `--set` fields do not concern it.
+BC_FIELDS = ("expert", "imitator", "maze", "demos", "num_demos", "demo_noise", "seed", "hidden", "updates")
 
 
 @dataclass
@@ -53,11 +57,12 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     torch.set_num_threads(1)  # one CPU per cell: torch's spinning threads would fight the other cells
     run_dir = Path(root) / cell.name
     done = run_dir / "result.json"
-    if done.is_file():
-        return json.loads(done.read_text())
     if cell.method not in METHODS:
         raise XmorphError(f"unknown method {cell.method!r}; known: {', '.join(METHODS)}")
+    _reconcile(cell, run_dir)
     resume = (run_dir / "config.yaml").is_file()
+    if done.is_file():
+        return json.loads(done.read_text())
     if cell.method == "sail":
         from xmorph.sail.trainer import SAILConfig, train
 
@@ -86,6 +91,68 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(done, json.dumps(result, indent=2) + "\n")
     return result
+
+
+def _resolved_config(cell: Cell) -> dict[str, Any]:
+    """The cell's config with every default filled in, as its run folder's config.yaml holds it."""
+    if cell.method == "sail":
+        from xmorph.sail.trainer import SAILConfig
+
+        return SAILConfig.from_dict(cell.config).resolved().to_dict()
+    if cell.method == "bc":
+        return dict(cell.config)
+    from xmorph.baselines.adversarial import AdversarialConfig
+
+    return AdversarialConfig.from_dict(cell.config).to_dict()
+
+
+def _reconcile(cell: Cell, run_dir: Path) -> None:
+    """Check a cell folder left by an earlier suite against the cell asked for now.
+
+    A cell folder holds one training run: a different setting (another `--set`, other demonstrations) must not be
+    answered with the old result, so any field the cell sets that differs from the folder's config is an error.
+    A larger budget (more iterations) extends the run: its config is rewritten, the old result dropped and the
+    training resumes from its last checkpoint, which gives what a run of the larger budget from scratch gives
+    (each iteration draws its randomness from the seed and its index alone). A smaller one is refused."""
+    done = run_dir / "result.json"
+    if cell.method == "bc":
+        if not done.is_file():
+            return
+        saved = json.loads(done.read_text())["config"]
+    elif (run_dir / "config.yaml").is_file():
+        saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    else:
+        return
+    wanted = _resolved_config(cell)
+    differ = []
+    for key, value in cell.config.items():
+        if key in ("iterations", "torch_threads") or (cell.method == "bc" and key not in BC_FIELDS):
+            continue
+        if key == "ppo" and isinstance(value, dict):
+            differ += [f"ppo.{k}" for k in value if wanted["ppo"].get(k) != saved.get("ppo", {}).get(k)]
+        elif key == "demos" and wanted.get(key) and saved.get(key):
+            if os.path.realpath(wanted[key]) != os.path.realpath(saved[key]):
+                differ.append(key)
+        elif wanted.get(key, value) != saved.get(key, value):
+            differ.append(key)
+    if differ:
+        shown = ", ".join(f"{k} (folder: {_lookup(saved, k)!r}, asked: {_lookup(wanted, k)!r})" for k in differ)
+        raise XmorphError(f"cell {cell.name} in {run_dir.parent} was run with other settings: {shown}; use another "
+                          "suite folder, or delete the cell's folder to run it again")
+    if cell.method == "bc" or "iterations" not in cell.config:
+        return
+    before, after = int(saved["iterations"]), int(wanted["iterations"])
+    if after < before:
+        raise XmorphError(f"cell {cell.name} in {run_dir.parent} was trained for {before} iterations, more than the "
+                          f"{after} asked for: use another suite folder for a smaller budget")
+    if after > before:
+        atomic_write_text(run_dir / "config.yaml", yaml.safe_dump({**saved, "iterations": after}, sort_keys=False))
+        done.unlink(missing_ok=True)
+
+
+def _lookup(config: dict[str, Any], dotted: str) -> Any:
+    head, _, rest = dotted.partition(".")
+    return _lookup(config.get(head, {}), rest) if rest else config.get(head)
 
 
 def _final_policy(run_dir: Path):
@@ -120,6 +187,9 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
     import ray
 
     Path(root).mkdir(parents=True, exist_ok=True)
+    for cell in cells:  # a changed setting is refused before anything runs (each task checks again)
+        if cell.method in METHODS:
+            _reconcile(cell, Path(root) / cell.name)
     started = not ray.is_initialized()
     if started:
         if address:
