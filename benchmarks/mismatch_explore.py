@@ -3,7 +3,11 @@ the prior N(g(s, f(s)), sigma^2), before any RL) for each `SAILConfig.explore` m
 policy run on the body unchanged.
 
     python -m benchmarks.mismatch_explore --demos runs/suite-mismatch-swimmer-s4/demos/xmorph/swimmer-expert-v0 \\
-        --expert swimmer --imitators heavy_swimmer light_swimmer disabled_swimmer [--episodes 20] [--seed 0]
+        --expert swimmer --imitators heavy_swimmer light_swimmer disabled_swimmer [--episodes 20] [--seeds 0 1] \
+        [--set explore_steps=50000 ...]
+
+`--set FIELD=VALUE` sets a `SAILConfig` field for every init (as `xmorph suite mismatch --set` does), e.g. how
+many exploration steps or updates g is pre-trained with.
 
 Writes benchmarks/results/mismatch_explore.json (or --name).
 """
@@ -11,21 +15,24 @@ Writes benchmarks/results/mismatch_explore.json (or --name).
 from __future__ import annotations
 
 import argparse
+import itertools
 import tempfile
 from pathlib import Path
 
 import torch
 
 from benchmarks.common import record_start, write_result
+from xmorph.cli import _key_values
 from xmorph.experts.trained import load_expert_policy
 from xmorph.runs import Run
 from xmorph.sail.trainer import SAILConfig, SAILTrainer
 from xmorph.tasks import make_task
 
 
-def init_return(expert: str, imitator: str, demos: str, explore: str, seed: int, episodes: int) -> dict:
-    cfg = SAILConfig(expert=expert, imitator=imitator, maze=None, demos=demos, seed=seed, explore=explore,
-                     torch_threads=1)
+def init_return(expert: str, imitator: str, demos: str, explore: str, seed: int, episodes: int,
+                overrides: dict | None = None) -> dict:
+    cfg = SAILConfig.from_dict({"expert": expert, "imitator": imitator, "maze": None, "demos": demos, "seed": seed,
+                                "explore": explore, "torch_threads": 1, **(overrides or {})})
     with tempfile.TemporaryDirectory() as tmp:
         trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
         trainer.pretrain_state_predictor()
@@ -34,7 +41,7 @@ def init_return(expert: str, imitator: str, demos: str, explore: str, seed: int,
         policy = trainer.evaluate(episodes)
         prior = trainer.task.evaluate(trainer.prior_policy(), episodes)
         trainer.task.close()
-    return {"explore": explore, "init_return": policy["mean_return"], "init_std": policy["std_return"],
+    return {"explore": explore, "seed": seed, "init_return": policy["mean_return"], "init_std": policy["std_return"],
             "prior_return": prior["mean_return"], "prior_std": prior["std_return"]}
 
 
@@ -45,23 +52,26 @@ def main() -> None:
     parser.add_argument("--imitators", nargs="+", default=["heavy_swimmer", "light_swimmer", "disabled_swimmer"])
     parser.add_argument("--modes", nargs="+", default=["random", "prior", "bc"])
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     parser.add_argument("--name", default="mismatch_explore")
     args = parser.parse_args()
     record_start()
     torch.set_num_threads(1)
+    overrides = _key_values(args.set, "--set")
     rows = []
     expert_policy = load_expert_policy(Path("experts") / args.expert / "expert.zip")
     for imitator in args.imitators:
         task = make_task(imitator, None)
         as_is = task.evaluate(expert_policy, args.episodes)["mean_return"]
         task.close()
-        for mode in args.modes:
+        for mode, seed in itertools.product(args.modes, args.seeds):
             row = {"imitator": imitator, "expert_as_is_return": as_is,
-                   **init_return(args.expert, imitator, args.demos, mode, args.seed, args.episodes)}
+                   **init_return(args.expert, imitator, args.demos, mode, seed, args.episodes, overrides)}
             rows.append(row)
             print(row, flush=True)
-    path = write_result(args.name, {"seed": args.seed, "episodes": args.episodes, "demos": args.demos, "rows": rows})
+    path = write_result(args.name, {"seeds": args.seeds, "episodes": args.episodes, "demos": args.demos,
+                                    "overrides": overrides, "rows": rows})
     print(f"wrote {path}")
 
 
