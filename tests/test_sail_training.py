@@ -210,3 +210,36 @@ def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_p
     expert_speed = float(np.concatenate([d.states[:, 3] for d in demos]).mean())
     assert speeds["bc"] > 0.35 * expert_speed > 0.05 and abs(speeds["random"]) < 0.1 * expert_speed, (speeds,
                                                                                                        expert_speed)
+
+
+def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_path):
+    """`pretrain_rounds`: fit to the prior only at the expert's and the exploration's states, the pre-trained
+    policy drifts from the prior on the states it reaches itself; with DAgger rounds it follows the prior there."""
+    from xmorph.demos import collect_demonstrations, save_minari
+    from xmorph.experts.trained import load_expert_policy
+    from xmorph.registration import make_task_env
+    from xmorph.runs import Run
+
+    env = make_task_env("swimmer")
+    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
+                                   progress=False)
+    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
+    errors, steps = {}, {}
+    for rounds in (0, 2):
+        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), seed=0,
+                         explore_steps=1000, inverse_pretrain_updates=300, predictor_epochs=5, pretrain_updates=300,
+                         hidden=(64, 64), pretrain_rounds=rounds, pretrain_round_steps=1000)
+        trainer = SAILTrainer(cfg, Run(tmp_path / f"r{rounds}", cfg.to_dict(), tensorboard=False))
+        trainer.pretrain_state_predictor()
+        trainer.pretrain_inverse_dynamics()
+        trainer.pretrain_policy()
+        steps[rounds] = trainer.pretrain_env_steps
+        act = trainer.ac.policy.frozen_act()
+        segments, obs = trainer._explore(1000, np.random.default_rng(7), act)
+        states = np.concatenate([s[:-1] for s, _ in segments])
+        with torch.no_grad():
+            prior = trainer.prior.mean(as_tensor(states), None)
+            errors[rounds] = float((trainer.ac.policy(as_tensor(obs))[0] - prior).pow(2).mean())
+        trainer.task.close()
+    assert steps[2] == steps[0] + 2000
+    assert errors[2] < 0.5 * errors[0], errors

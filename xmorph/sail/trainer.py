@@ -150,6 +150,13 @@ class SAILConfig(RunConfig):
     pretrain_updates: int = 2000
     pretrain_lr: float = 1e-3
     """Adam's step size when the policy is pre-trained onto the prior (Section 4.5)."""
+    pretrain_rounds: int = 0
+    """Rounds of DAgger after the policy's pre-training (an MLP policy only): each runs the pre-trained policy,
+    with sigma noise, for `pretrain_round_steps` steps in the imitator's task, adds the states it reached,
+    labelled by the prior, to the pre-training set (and the transitions to g's replay) and fits the policy
+    again. The paper does not say on which states the policy is fit to the prior; fit only where the expert and
+    the exploration went, the policy leaves them and the prior's guidance with them."""
+    pretrain_round_steps: int = 5000
 
     # Wasserstein critic (Section 4.3)
     use_wasserstein: bool = True
@@ -326,13 +333,10 @@ class SAILTrainer:
         cfg = self.cfg
         rng = np.random.default_rng([cfg.seed, 1])
 
-        def noisy(policy):
-            return lambda obs: policy(obs) + cfg.sigma * rng.standard_normal(self.act_dim)
-
         if cfg.controller:
-            phases = [(cfg.explore_steps, noisy(self.prior_policy()))]
+            phases = [(cfg.explore_steps, self._noisy(self.prior_policy(), rng))]
         elif cfg.explore == "bc":
-            phases = [(cfg.explore_steps, noisy(self._behavioural_cloning_policy()))]
+            phases = [(cfg.explore_steps, self._noisy(self._behavioural_cloning_policy(), rng))]
         elif cfg.explore == "prior":
             phases = [(cfg.explore_steps // 2, None), (cfg.explore_steps - cfg.explore_steps // 2, "prior")]
         else:
@@ -341,13 +345,17 @@ class SAILTrainer:
         for steps, behaviour in phases:
             if behaviour == "prior":  # g from the random half first: the prior needs it
                 self._fit_inverse(segments, rng, with_demos=False)
-                behaviour = noisy(self.prior_policy())
+                behaviour = self._noisy(self.prior_policy(), rng)
             new_segments, new_obs = self._explore(steps, rng, behaviour)
             segments, obs = segments + new_segments, obs + [new_obs]
             self.pretrain_env_steps += steps
         self._fit_inverse(segments, rng, with_demos=cfg.expert == cfg.imitator and cfg.inverse_from_demos)
         self._explored_states = np.concatenate([s[:-1] for s, _ in segments])
         self._explored_obs = np.concatenate(obs)
+
+    def _noisy(self, policy, rng: np.random.Generator):
+        """``policy`` with Gaussian action noise of std sigma, for exploring."""
+        return lambda obs: policy(obs) + self.cfg.sigma * rng.standard_normal(self.act_dim)
 
     def _fit_inverse(self, segments: list[tuple[np.ndarray, np.ndarray]], rng: np.random.Generator,
                      with_demos: bool) -> None:
@@ -398,18 +406,34 @@ class SAILTrainer:
         else:  # another body's demonstrations cannot be observed by this policy: use the imitator's own states
             obs, states = self._explored_obs, self._explored_states
         self.ac.policy.normalizer.fit(obs)
-        obs_t = as_tensor(obs)
-        target = self.prior.mean(as_tensor(states), self._goals(obs_t))
         opt = torch.optim.Adam(self.ac.policy.mean.parameters(), lr=cfg.pretrain_lr)
         gen = torch.Generator().manual_seed(cfg.seed)
-        for _ in range(cfg.pretrain_updates):
+        self._fit_policy_to_prior(obs, states, opt, gen)
+        rng = np.random.default_rng([cfg.seed, 3])
+        for _ in range(cfg.pretrain_rounds):  # DAgger: the states the policy itself reaches, labelled by the prior
+            segments, new_obs = self._explore(cfg.pretrain_round_steps, rng,
+                                              self._noisy(self.ac.policy.frozen_act(), rng))
+            self.pretrain_env_steps += cfg.pretrain_round_steps
+            if self._learns_inverse:
+                self.inverse.add(*transitions([s for s, _ in segments], [a for _, a in segments], self.space,
+                                              cfg.lookahead))
+            obs = np.concatenate([obs, new_obs])
+            states = np.concatenate([states, *[s[:-1] for s, _ in segments]])
+            self._fit_policy_to_prior(obs, states, opt, gen)
+        with torch.no_grad():
+            self.ac.policy.log_std.fill_(float(np.log(cfg.sigma)))
+
+    def _fit_policy_to_prior(self, obs: np.ndarray, states: np.ndarray, opt: torch.optim.Optimizer,
+                             gen: torch.Generator) -> None:
+        """`pretrain_updates` minibatch steps of the policy mean onto the prior mean g(s, f(s)) at these states."""
+        obs_t = as_tensor(obs)
+        target = self.prior.mean(as_tensor(states), self._goals(obs_t))
+        for _ in range(self.cfg.pretrain_updates):
             idx = torch.randint(len(obs_t), (256,), generator=gen)
             loss = (self.ac.policy(obs_t[idx])[0] - target[idx]).pow(2).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
-        with torch.no_grad():
-            self.ac.policy.log_std.fill_(float(np.log(cfg.sigma)))
 
     # ---- one iteration --------------------------------------------------------------------------------------
     def collect(self, rng: np.random.Generator) -> Rollout:
