@@ -179,6 +179,12 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     assert SAILConfig(expert="point", imitator="point").resolved().sigma == 0.1
     chosen = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos="d", sigma=0.2)
     assert chosen.resolved().sigma == 0.2
+    # g of a mismatch body is pre-trained on 50k steps (the authors' transfer mode), one body's on 20k
+    assert chosen.resolved().explore_steps == 50_000 and chosen.resolved().pretrain_rounds == 2
+    point = SAILConfig(expert="point", imitator="point").resolved()
+    assert point.explore_steps == 20_000 and point.pretrain_rounds == 0
+    with pytest.raises(Exception, match="explore_steps must be >= 0"):
+        SAILConfig(expert="point", imitator="point", explore_steps=-1).resolved()
     with pytest.raises(Exception, match="needs demos"):
         SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None).resolved()
     with pytest.raises(Exception, match="final_approach_cells needs the goal space"):

@@ -111,8 +111,12 @@ class SAILConfig(RunConfig):
     """Also fine-tune the controller by hindsight (the position reached k steps later is the subgoal the action
     was good for). Off by default: for the ant, regressing onto its own noisy k-step transitions turns a gait
     learnt by RL into an average of actions."""
-    explore_steps: int = 20_000
-    """Env steps of exploration for pre-training g (see `explore`)."""
+    explore_steps: int | None = None
+    """Env steps of exploration for pre-training g (see `explore`). None: 50,000 for a mismatch body (as the
+    authors' transfer mode, 50k transitions of a BC policy), else 20,000. g of an 8-joint ant needs the data: on
+    the heavy ant (seeds 0-2, 20 episodes each) the prior g(s, f(s)) acting alone scored 521 / 305 / 395 from 20k
+    steps and 1726 / 1819 / 1413 from 50k, the policy pre-trained on it (SAIL's init) 1087 / 329 / 299 and
+    1192 / 832 / 1085 (benchmarks/results/mismatch_explore_ant_{20k,50k}.json)."""
     explore: str = "auto"
     """How the imitator explores to pre-train g (with a controller as g, it always follows the prior):
     'random' (Algorithm 1: random actions held for `explore_hold` steps); 'prior' (the first half random; then
@@ -150,12 +154,16 @@ class SAILConfig(RunConfig):
     pretrain_updates: int = 2000
     pretrain_lr: float = 1e-3
     """Adam's step size when the policy is pre-trained onto the prior (Section 4.5)."""
-    pretrain_rounds: int = 0
+    pretrain_rounds: int | None = None
     """Rounds of DAgger after the policy's pre-training (an MLP policy only): each runs the pre-trained policy,
     with sigma noise, for `pretrain_round_steps` steps in the imitator's task, adds the states it reached,
     labelled by the prior, to the pre-training set (and the transitions to g's replay) and fits the policy
     again. The paper does not say on which states the policy is fit to the prior; fit only where the expert and
-    the exploration went, the policy leaves them and the prior's guidance with them."""
+    the exploration went, the policy leaves them and the prior's guidance with them. None: 2 for a mismatch body,
+    else 0. With 50k exploration steps, SAIL's init (seeds 0-2, 20 episodes each) went from 1192 / 832 / 1085 to
+    1086 / 992 / 1392 on the heavy ant and from 811 / 1100 / 582 to 807 / 1144 / 1088 on the disabled one
+    (benchmarks/results/mismatch_explore_ant_50k{,_dagger2}.json); the prior itself scores 1726 / 1819 / 1413
+    and 711 / 458 / 553."""
     pretrain_round_steps: int = 5000
 
     # Wasserstein critic (Section 4.3)
@@ -210,6 +218,12 @@ class SAILConfig(RunConfig):
         sigma = (0.3 if mismatch_body else 0.1) if self.sigma is None else self.sigma
         if sigma <= 0:
             raise XmorphError(f"sigma must be positive, got {sigma}")
+        explore_steps = (50_000 if mismatch_body else 20_000) if self.explore_steps is None else self.explore_steps
+        if explore_steps < 0:
+            raise XmorphError(f"explore_steps must be >= 0, got {explore_steps}")
+        rounds = (2 if mismatch_body else 0) if self.pretrain_rounds is None else self.pretrain_rounds
+        if rounds < 0:
+            raise XmorphError(f"pretrain_rounds must be >= 0, got {rounds}")
         explore = self.explore
         if explore == "auto":
             explore = "bc" if mismatch_body else "random"
@@ -219,7 +233,7 @@ class SAILConfig(RunConfig):
             raise XmorphError("final_approach_cells needs the goal space and a goal-conditioned predictor")
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
                                    goal_conditioned=goal_conditioned, policy=policy, explore=explore,
-                                   sigma=sigma)
+                                   sigma=sigma, explore_steps=explore_steps, pretrain_rounds=rounds)
 
 
 class SAILTrainer:
