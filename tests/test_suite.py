@@ -188,3 +188,24 @@ def test_a_suite_refuses_a_changed_cell_before_it_runs_any(tmp_path, random_flat
         run_cells([Cell("bc", "bc", {**config, "seed": 1}, eval_episodes=1),
                    Cell("other", "bc", config, eval_episodes=1)], tmp_path, num_cpus=1)
     assert not (tmp_path / "other").exists()
+
+
+def test_a_default_changed_since_a_cell_ran_is_refused_too(tmp_path, random_flat_dataset):
+    """The cell does not set explore_steps, but the folder's run resolved it to another value than today's
+    default would: an old result of other settings, refused."""
+    import yaml
+
+    from xmorph.errors import XmorphError
+    from xmorph.suite import run_cell
+
+    demos = random_flat_dataset("swimmer", steps=20)
+    cell = _tiny_sail_cell(demos, 1)
+    del cell.config["explore_steps"]
+    cell.config["pretrain_rounds"] = 0
+    run_cell(cell, tmp_path)
+    path = tmp_path / cell.name / "config.yaml"
+    saved = yaml.safe_load(path.read_text())
+    assert saved["explore_steps"] == 50_000
+    path.write_text(yaml.safe_dump({**saved, "explore_steps": 20_000}, sort_keys=False))  # as an older default
+    with pytest.raises(XmorphError, match=r"explore_steps \(folder: 20000, asked: 50000\)"):
+        run_cell(cell, tmp_path)

@@ -109,8 +109,9 @@ def _resolved_config(cell: Cell) -> dict[str, Any]:
 def _reconcile(cell: Cell, run_dir: Path) -> None:
     """Check a cell folder left by an earlier suite against the cell asked for now.
 
-    A cell folder holds one training run: a different setting (another `--set`, other demonstrations) must not be
-    answered with the old result, so any field the cell sets that differs from the folder's config is an error.
+    A cell folder holds one training run: a different setting (another `--set`, other demonstrations, a default
+    that a newer xmorph changed) must not be answered with the old result, so any field of the cell's resolved
+    config that differs from the folder's is an error.
     A larger budget (more iterations) extends the run: its config is rewritten, the old result dropped and the
     training resumes from its last checkpoint, which gives what a run of the larger budget from scratch gives
     (each iteration draws its randomness from the seed and its index alone). A smaller one is refused."""
@@ -125,15 +126,18 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
         return
     wanted = _resolved_config(cell)
     differ = []
-    for key, value in cell.config.items():
-        if key in ("iterations", "torch_threads") or (cell.method == "bc" and key not in BC_FIELDS):
+    # every setting the folder recorded, so that a default changed by a newer xmorph is caught too; a field the
+    # folder lacks (added since) is not compared; the lookahead is chosen from the data when subgoal_cells is set
+    skip = {"iterations", "torch_threads"} | ({"lookahead"} if wanted.get("subgoal_cells") else set())
+    for key, value in wanted.items():
+        if key in skip or key not in saved or (cell.method == "bc" and key not in BC_FIELDS):
             continue
-        if key == "ppo" and isinstance(value, dict):
-            differ += [f"ppo.{k}" for k in value if wanted["ppo"].get(k) != saved.get("ppo", {}).get(k)]
-        elif key == "demos" and wanted.get(key) and saved.get(key):
-            if os.path.realpath(wanted[key]) != os.path.realpath(saved[key]):
+        if key == "ppo":
+            differ += [f"ppo.{k}" for k in value if k in saved["ppo"] and value[k] != saved["ppo"][k]]
+        elif key == "demos" and value and saved[key]:
+            if os.path.realpath(value) != os.path.realpath(saved[key]):
                 differ.append(key)
-        elif wanted.get(key, value) != saved.get(key, value):
+        elif value != saved[key]:
             differ.append(key)
     if differ:
         shown = ", ".join(f"{k} (folder: {_lookup(saved, k)!r}, asked: {_lookup(wanted, k)!r})" for k in differ)
