@@ -5,8 +5,9 @@ A cell is one (method, config) pair with its own run folder under the suite fold
 started again finishes only what is missing, and one started again with a larger budget extends its cells'
 runs (a cell asked for with any other setting changed is refused, not answered with the old result). Cells run
 as Ray tasks, one CPU each: a local Ray instance by default, or the cluster at `address` (``ray start --head``
-on one machine, ``--address`` on the others), with no scheduling of our own. Each cell evaluates its final policy over `eval_episodes` episodes and records the mean
-and spread of the return (the standard tasks) or the success rate (mazes).
+on one machine, ``--address`` on the others), with no scheduling of our own. Each cell evaluates its final
+policy over `eval_episodes` episodes and records the mean and spread of the return (the standard tasks) or the
+success rate (mazes).
 
 The mismatch suite (the paper's appendix, Tables 4-5): every imitator in `MISMATCH` against the expert of its
 standard body, with SAIL, BC, GAIL, BC-initialised GAIL and AIRL on the same demonstrations (recorded once per
@@ -112,6 +113,7 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
     A cell folder holds one training run: a different setting (another `--set`, other demonstrations, a default
     that a newer xmorph changed) must not be answered with the old result, so any field of the cell's resolved
     config that differs from the folder's is an error.
+
     A larger budget (more iterations) extends the run: its config is rewritten, the old result dropped and the
     training resumes from its last checkpoint, which gives what a run of the larger budget from scratch gives
     (each iteration draws its randomness from the seed and its index alone). A smaller one is refused."""
