@@ -6,8 +6,9 @@
 Each cell (SAIL, GAIL or AIRL) is copied to a scratch folder and resumed from its last checkpoint; one more
 iteration's rollout is collected and its rewards relabelled as the trainer does (critic or discriminator and g
 updated). Then the same batch is given to one PPO update under each variant, each from a copy of the policy and
-of the optimizer's state (Adam's moments from the cell's last update carry on, as in training): the policy as the cell ran, without the KL prior, with the prior's pull alone (zero
-advantages), at a smaller step size, with one epoch, with a KL limit. Reported per variant: the mean of the
+of the optimizer's state (Adam's moments from the cell's last update carry on, as in training): the policy as
+the cell ran, without the KL prior, with the prior's pull alone (zero advantages), at a smaller step size, with
+one epoch, with larger minibatches, with a KL limit. Reported per variant: the mean of the
 per-minibatch approx KL the trainer logs, the exact KL(old || new) over the batch's states afterwards, and the
 mean absolute change of the action mean, in action units and in policy stds. For SAIL also how far this
 iteration's update of g moved the action prior (KL and mean absolute change of its mean) and the policy's KL
