@@ -209,3 +209,19 @@ def test_a_default_changed_since_a_cell_ran_is_refused_too(tmp_path, random_flat
     path.write_text(yaml.safe_dump({**saved, "explore_steps": 20_000}, sort_keys=False))  # as an older default
     with pytest.raises(XmorphError, match=r"explore_steps \(folder: 20000, asked: 50000\)"):
         run_cell(cell, tmp_path)
+
+
+@pytest.mark.parametrize("method", ["airl", "bc_gail"])
+def test_a_finished_adversarial_cell_asked_for_again_is_its_result(method, tmp_path, random_flat_dataset):
+    """The method and BC init a GAIL/AIRL cell gets from its name are part of what its folder is checked against."""
+    from xmorph.errors import XmorphError
+    from xmorph.suite import Cell, run_cell
+
+    config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None,
+              "demos": str(random_flat_dataset("swimmer", steps=20)), "seed": 0, "iterations": 1,
+              "steps_per_iteration": 64, "hidden": [16], "disc_hidden": [16], "bc_updates": 5, "eval_every": 100,
+              "eval_episodes": 1}
+    first = run_cell(Cell("cell", method, config, eval_episodes=1), tmp_path)
+    assert run_cell(Cell("cell", method, config, eval_episodes=1), tmp_path) == first
+    with pytest.raises(XmorphError, match="other settings: method|other settings: bc_init"):
+        run_cell(Cell("cell", "gail", config, eval_episodes=1), tmp_path)

@@ -74,11 +74,9 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
         policy, task_args = _behavioural_cloning(cell.config, run_dir), (cell.config["imitator"],
                                                                          cell.config.get("maze"))
     else:
-        from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+        from xmorph.baselines.adversarial import train_adversarial
 
-        method = {"gail": ("gail", False), "bc_gail": ("gail", True), "airl": ("airl", False)}[cell.method]
-        cfg = AdversarialConfig.from_dict({**cell.config, "method": method[0], "bc_init": method[1],
-                                           "torch_threads": 1})
+        cfg = _adversarial_config(cell)
         train_adversarial(cfg, run_dir, resume=resume, progress=False)
         policy, task_args = _final_policy(run_dir), (cfg.imitator, cfg.maze)
     from xmorph.tasks import make_task
@@ -102,9 +100,15 @@ def _resolved_config(cell: Cell) -> dict[str, Any]:
         return SAILConfig.from_dict(cell.config).resolved().to_dict()
     if cell.method == "bc":
         return dict(cell.config)
+    return _adversarial_config(cell).to_dict()
+
+
+def _adversarial_config(cell: Cell):
+    """The `AdversarialConfig` of a GAIL, BC-initialised GAIL or AIRL cell."""
     from xmorph.baselines.adversarial import AdversarialConfig
 
-    return AdversarialConfig.from_dict(cell.config).to_dict()
+    method, bc_init = {"gail": ("gail", False), "bc_gail": ("gail", True), "airl": ("airl", False)}[cell.method]
+    return AdversarialConfig.from_dict({**cell.config, "method": method, "bc_init": bc_init, "torch_threads": 1})
 
 
 def _reconcile(cell: Cell, run_dir: Path) -> None:
