@@ -142,12 +142,12 @@ def test_a_larger_budget_extends_finished_cells_and_other_settings_are_refused(t
     from xmorph.suite import run_cell
 
     demos = random_flat_dataset("swimmer", steps=20)
-    run_cell(_tiny_sail_cell(demos, 1), tmp_path / "extended")
+    first = run_cell(_tiny_sail_cell(demos, 1), tmp_path / "extended")
     extended = run_cell(_tiny_sail_cell(demos, 2), tmp_path / "extended")
     fresh = run_cell(_tiny_sail_cell(demos, 2), tmp_path / "fresh")
     folder = tmp_path / "extended" / "light_swimmer-sail-s0"
     assert [json.loads(line)["step"] for line in (folder / "metrics.jsonl").read_text().splitlines()] == [0, 1, 2]
-    assert extended["evaluation"] == fresh["evaluation"]
+    assert extended["evaluation"] == fresh["evaluation"] != first["evaluation"]
     weights = [load_policy_module(tmp_path / d / "light_swimmer-sail-s0" / "checkpoints" / "latest.pt").state_dict()
                for d in ("extended", "fresh")]
     for name, value in weights[0].items():
@@ -220,8 +220,12 @@ def test_a_finished_adversarial_cell_asked_for_again_is_its_result(method, tmp_p
     config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None,
               "demos": str(random_flat_dataset("swimmer", steps=20)), "seed": 0, "iterations": 1,
               "steps_per_iteration": 64, "hidden": [16], "disc_hidden": [16], "bc_updates": 5, "eval_every": 100,
-              "eval_episodes": 1}
+              "eval_episodes": 1, "value_warmup": 0}
     first = run_cell(Cell("cell", method, config, eval_episodes=1), tmp_path)
     assert run_cell(Cell("cell", method, config, eval_episodes=1), tmp_path) == first
     with pytest.raises(XmorphError, match="other settings: method|other settings: bc_init"):
         run_cell(Cell("cell", "gail", config, eval_episodes=1), tmp_path)
+    # extended by one iteration, it ends where a two-iteration run ends
+    extended = run_cell(Cell("cell", method, {**config, "iterations": 2}, eval_episodes=1), tmp_path)
+    fresh = run_cell(Cell("cell", method, {**config, "iterations": 2}, eval_episodes=1), tmp_path / "fresh")
+    assert extended["evaluation"] == fresh["evaluation"] != first["evaluation"]
