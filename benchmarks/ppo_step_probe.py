@@ -65,12 +65,12 @@ def _batch(trainer, iteration: int):
     """One more iteration's rollout and PPO batch, made as the trainer makes them."""
     from xmorph.sail.nets import as_tensor
     from xmorph.sail.ppo import gaussian_kl
-    from xmorph.sail.rollout import collect, ppo_batch
+    from xmorph.sail.rollout import ppo_batch
     from xmorph.sail.trainer import SAILTrainer
 
     trainer.iteration = iteration
     if isinstance(trainer, SAILTrainer):
-        rng, gen = trainer._iteration_rngs()
+        rng, _ = trainer._iteration_rngs()
         rollout = trainer.collect(rng)
         rewards, _ = trainer.relabel_rewards(rollout)
         states, goals = as_tensor(rollout.states), trainer._goals(as_tensor(rollout.obs))
@@ -85,16 +85,10 @@ def _batch(trainer, iteration: int):
         return batch, {"prior_shift_kl": float(gaussian_kl(before, std, prior_mean, std).mean()),
                        "prior_shift_abs": float((prior_mean - before).abs().mean()),
                        "policy_prior_kl_before": float(gaussian_kl(mean, log_std.exp(), prior_mean, std).mean())}
-    cfg = trainer.cfg
-    rng = np.random.default_rng([cfg.seed, 2, iteration])
-    gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
-    task = trainer.task
-    rollout = collect(task.env, trainer.ac.policy, cfg.steps_per_iteration, rng, task.inputs)
-    imitator = {"s": as_tensor(task.states_from_inputs(rollout.obs)), "a": as_tensor(rollout.actions),
-                "s_next": as_tensor(task.states_from_inputs(rollout.next_obs)),
-                "done": as_tensor(rollout.terminated), "log_pi": as_tensor(rollout.log_probs)}
+    rng, gen = trainer._iteration_rngs()
+    rollout, imitator = trainer.collect(rng)
     trainer.update_discriminator(imitator, gen)
-    return ppo_batch(trainer.ac, rollout, trainer.relabel_rewards(imitator, rollout.failed), cfg.ppo), {}
+    return ppo_batch(trainer.ac, rollout, trainer.relabel_rewards(imitator, rollout.failed), trainer.cfg.ppo), {}
 
 
 def _update(trainer, batch, variant: dict[str, Any], seed: int) -> dict[str, float]:

@@ -34,7 +34,7 @@ from xmorph.policy import policy_entry
 from xmorph.runs import Run, Stateful
 from xmorph.sail.nets import Normalizer, as_tensor, mlp
 from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update
-from xmorph.sail.rollout import absorb_failures, collect, ppo_batch
+from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.tasks import expert_demonstrations, make_task
 
 METHODS = ("gail", "airl")
@@ -163,14 +163,8 @@ class AdversarialTrainer:
         while self.iteration < cfg.iterations:
             self.iteration += 1
             start = time.perf_counter()
-            rng = np.random.default_rng([cfg.seed, 2, self.iteration])
-            gen = torch.Generator().manual_seed(
-                int(np.random.SeedSequence([cfg.seed, 3, self.iteration]).generate_state(1)[0]))
-            rollout = collect(self.task.env, self.ac.policy, cfg.steps_per_iteration, rng, self.task.inputs)
-            imitator = {"s": as_tensor(self.task.states_from_inputs(rollout.obs)),
-                        "a": as_tensor(rollout.actions),
-                        "s_next": as_tensor(self.task.states_from_inputs(rollout.next_obs)),
-                        "done": as_tensor(rollout.terminated), "log_pi": as_tensor(rollout.log_probs)}
+            rng, gen = self._iteration_rngs()
+            rollout, imitator = self.collect(rng)
             disc_loss = self.update_discriminator(imitator, gen)
             rewards = self.relabel_rewards(imitator, rollout.failed)
             batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo)
@@ -188,6 +182,21 @@ class AdversarialTrainer:
             bar.update(1)
         bar.close()
         return self.run.metrics()[-1]
+
+    def _iteration_rngs(self) -> tuple[np.random.Generator, torch.Generator]:
+        """This iteration's randomness, from (seed, iteration) alone, so that a resumed run draws the same."""
+        seed, it = self.cfg.seed, self.iteration
+        return np.random.default_rng([seed, 2, it]), torch.Generator().manual_seed(
+            int(np.random.SeedSequence([seed, 3, it]).generate_state(1)[0]))
+
+    def collect(self, rng: np.random.Generator) -> tuple[Rollout, dict[str, torch.Tensor]]:
+        """`steps_per_iteration` steps of the stochastic policy, and its transitions as the discriminator sees
+        them (states, actions, next states, terminations, log pi)."""
+        rollout = collect(self.task.env, self.ac.policy, self.cfg.steps_per_iteration, rng, self.task.inputs)
+        imitator = {"s": as_tensor(self.task.states_from_inputs(rollout.obs)), "a": as_tensor(rollout.actions),
+                    "s_next": as_tensor(self.task.states_from_inputs(rollout.next_obs)),
+                    "done": as_tensor(rollout.terminated), "log_pi": as_tensor(rollout.log_probs)}
+        return rollout, imitator
 
     @property
     def absorbs_failures(self) -> bool:
