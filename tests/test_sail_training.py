@@ -218,6 +218,39 @@ def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_p
                                                                                                        expert_speed)
 
 
+def test_an_unclipped_prior_learns_and_proposes_actions_outside_the_box(tmp_path):
+    """`clip_prior=False`: g learns from exploration's actions as drawn (the swimmer expert's BC policy plus
+    sigma noise leaves [-1, 1] often, the env clips them) and the prior's mean may leave the box; by default both
+    stay inside it, and the env sees the same clipped actions either way."""
+    from xmorph.demos import collect_demonstrations, save_minari
+    from xmorph.experts.trained import load_expert_policy
+    from xmorph.registration import make_task_env
+    from xmorph.runs import Run
+
+    env = make_task_env("swimmer")
+    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
+                                   progress=False)
+    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
+    outside, explored = {}, {}
+    for clip in (True, False):
+        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), seed=0,
+                         explore_steps=1000, inverse_pretrain_updates=300, predictor_epochs=5, hidden=(64, 64),
+                         clip_prior=clip)
+        trainer = SAILTrainer(cfg, Run(tmp_path / f"clip{clip}", cfg.to_dict(), tensorboard=False))
+        trainer.pretrain_state_predictor()
+        trainer.pretrain_inverse_dynamics()
+        replay = trainer.inverse.replay
+        explored[clip] = trainer._explored_states
+        with torch.no_grad():
+            prior = trainer.prior.mean(as_tensor(trainer._explored_states), None).numpy()
+        outside[clip] = (float((np.abs(replay.actions[:replay.size]) > 1.0).mean()),
+                         float((np.abs(prior) > 1.0).mean()))
+        trainer.task.close()
+    np.testing.assert_array_equal(explored[True], explored[False])  # same draws, same clipped actions applied
+    assert outside[True] == (0.0, 0.0), outside
+    assert outside[False][0] > 0.1 and outside[False][1] > 0.05, outside
+
+
 def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_path):
     """`pretrain_rounds`: fit to the prior only at the expert's and the exploration's states, the pre-trained
     policy drifts from the prior on the states it reaches itself; with DAgger rounds it follows the prior there."""

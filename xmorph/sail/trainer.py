@@ -165,6 +165,13 @@ class SAILConfig(RunConfig):
     (benchmarks/results/mismatch_explore_ant_50k{,_dagger2}.json); the prior itself scores 1726 / 1819 / 1413
     and 711 / 458 / 553."""
     pretrain_round_steps: int = 5000
+    clip_prior: bool = True
+    """Keep g and the prior inside the action box [-1, 1]: exploration's actions are stored as the env applies
+    them and the prior's mean is clamped. False: g also learns from exploration's actions as drawn (it learns
+    from the policy's unclipped Gaussian samples in every iteration anyway) and the prior's mean may leave the
+    box, as the policy's own mean may; the env clips both alike. A clamped prior holds the policy's mean inside
+    the box, away from the saturated actions a weak body needs: the swimmer expert saturates 82% of its actions
+    (|a| >= 0.99) on its own body, GAIL's and AIRL's heavy swimmers 86% and 95%, SAIL's 37-50%."""
 
     # Wasserstein critic (Section 4.3)
     use_wasserstein: bool = True
@@ -272,7 +279,7 @@ class SAILTrainer:
                                            capacity=cfg.inverse_capacity)
         # A controller's output is the mean of a Gaussian before the env clips it, like the policy's own mean:
         # clamping it would make the KL term punish differences that the env's clipping erases.
-        bounds = (None, None) if cfg.controller else (-1.0, 1.0)
+        bounds = (None, None) if cfg.controller or not cfg.clip_prior else (-1.0, 1.0)
         self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma, low=bounds[0],
                                  high=bounds[1])
         self.critic = WassersteinCritic(self.space.dim, gp_weight=cfg.gp_weight,
@@ -529,13 +536,15 @@ class SAILTrainer:
         action = rng.uniform(-1, 1, self.act_dim)
         for t in range(steps):
             if behaviour is not None:
-                action = np.clip(behaviour(obs), -1.0, 1.0)
+                action = behaviour(obs)
+                if self.cfg.clip_prior:
+                    action = np.clip(action, -1.0, 1.0)
             elif t % self.cfg.explore_hold == 0:
                 action = rng.uniform(-1, 1, self.act_dim)
             states.append(self._state(obs))
             obs_list.append(self.task.inputs(obs))
             actions.append(action)
-            obs, _, terminated, truncated, _ = self.env.step(action)
+            obs, _, terminated, truncated, _ = self.env.step(np.clip(action, -1.0, 1.0))
             if terminated or truncated or t == steps - 1:
                 states.append(self._state(obs))
                 segments.append((np.array(states), np.array(actions)))
