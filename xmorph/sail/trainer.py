@@ -175,6 +175,10 @@ class SAILConfig(RunConfig):
 
     # Wasserstein critic (Section 4.3)
     use_wasserstein: bool = True
+    critic_input: str = "state"
+    """What phi scores: 'state' (the paper: phi(s'), expert states against the imitator's) or 'transition'
+    (phi(s, s') on consecutive states, as state-only adversarial imitation does, GAIfO): beyond the paper, for a
+    body whose dynamics differ from the expert's, the pair says how it moves and not only where it is."""
     critic_steps: int = 30
     gp_weight: float = 1.0
     reward_scale: float | None = None
@@ -231,6 +235,8 @@ class SAILConfig(RunConfig):
         rounds = (2 if mismatch_body else 0) if self.pretrain_rounds is None else self.pretrain_rounds
         if rounds < 0:
             raise XmorphError(f"pretrain_rounds must be >= 0, got {rounds}")
+        if self.critic_input not in ("state", "transition"):
+            raise XmorphError(f"critic_input must be 'state' or 'transition', got {self.critic_input!r}")
         explore = self.explore
         if explore == "auto":
             explore = "bc" if mismatch_body else "random"
@@ -263,7 +269,7 @@ class SAILTrainer:
         if cfg.subgoal_cells:
             step = np.mean(np.concatenate([np.linalg.norm(np.diff(d.positions, axis=0), axis=1) for d in self.demos]))
             self.cfg = cfg = dataclasses.replace(cfg, lookahead=max(1, int(round(cfg.subgoal_cells / step))))
-        self.expert_states = np.concatenate([self._expert_sail_states(d) for d in self.demos])
+        self.expert_critic_inputs = np.concatenate([self._expert_critic_inputs(d) for d in self.demos])
         self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta,
                                         lookahead=cfg.lookahead, residual=cfg.residual,
                                         context_dim=2 if cfg.goal_conditioned else 0,
@@ -282,7 +288,8 @@ class SAILTrainer:
         bounds = (None, None) if cfg.controller or not cfg.clip_prior else (-1.0, 1.0)
         self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma, low=bounds[0],
                                  high=bounds[1])
-        self.critic = WassersteinCritic(self.space.dim, gp_weight=cfg.gp_weight,
+        critic_dim = self.space.dim * (2 if cfg.critic_input == "transition" else 1)
+        self.critic = WassersteinCritic(critic_dim, gp_weight=cfg.gp_weight,
                                         reward_scale=cfg.reward_scale or 1.0 / self.time_limit)
         policy = (SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.obs_dim, cfg.sigma,
                                            cfg.min_subgoal_cells)
@@ -406,7 +413,7 @@ class SAILTrainer:
         seqs = [self._expert_sail_states(d) for d in self.demos]
         goals = [d.desired_goals / d.cell_size for d in self.demos] if cfg.goal_conditioned else None
         self.predictor.fit(seqs, epochs=cfg.predictor_epochs, seed=cfg.seed, contexts=goals)
-        self.critic.normalizer.fit(self.expert_states)
+        self.critic.normalizer.fit(self.expert_critic_inputs)
 
     def pretrain_policy(self) -> None:
         """Fit the policy mean to the prior mean g(s, f(s)) and its std to sigma (Section 4.5). A `SubgoalPolicy`
@@ -465,11 +472,14 @@ class SAILTrainer:
         return rollout
 
     def relabel_rewards(self, rollout: Rollout) -> tuple[np.ndarray, float]:
-        """Train phi on expert vs imitator states; r = scale * (phi(s') - E_expert[phi])."""
+        """Train phi on expert vs imitator states (or transitions); r = scale * (phi(s') - E_expert[phi])."""
         imitator = self.space(rollout.next_states)
+        if self.cfg.critic_input == "transition":
+            imitator = np.concatenate([self.space(rollout.states), imitator], axis=1)
+        expert = self.expert_critic_inputs
         if not self.cfg.use_wasserstein:
-            return np.zeros(len(rollout.actions), np.float32), self.critic.wasserstein(self.expert_states, imitator)
-        w = self.critic.fit(self.expert_states, imitator, steps=self.cfg.critic_steps,
+            return np.zeros(len(rollout.actions), np.float32), self.critic.wasserstein(expert, imitator)
+        w = self.critic.fit(expert, imitator, steps=self.cfg.critic_steps,
                             seed=self.cfg.seed * 100_003 + self.iteration)
         rewards = self.critic.reward(imitator).numpy()
         if self.cfg.absorbing_failures and rollout.failed is not None:
@@ -515,6 +525,11 @@ class SAILTrainer:
     def _expert_sail_states(self, demo: Trajectory) -> np.ndarray:
         """The expert's states in the SAIL space: its whole state (same body) or its goal-space positions."""
         return self.space(demo.states) if self.cfg.state_space == "full" else demo.positions
+
+    def _expert_critic_inputs(self, demo: Trajectory) -> np.ndarray:
+        """What phi sees of the expert: its SAIL states, or their consecutive pairs (`critic_input`)."""
+        states = self._expert_sail_states(demo)
+        return states if self.cfg.critic_input == "state" else np.concatenate([states[:-1], states[1:]], axis=1)
 
     def _goals(self, inputs: torch.Tensor) -> torch.Tensor | None:
         """The goal (cells) of policy inputs [observation, position/cell, goal/cell], if f is conditioned on it."""
