@@ -1,5 +1,6 @@
 """SAIL end to end on point -> point in the U-maze: learning, resume, ablation switches."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -282,3 +283,39 @@ def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_pat
         trainer.task.close()
     assert steps[2] == steps[0] + 2000
     assert errors[2] < 0.5 * errors[0], errors
+
+
+def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_path):
+    """`critic_input='transition'`: phi scores consecutive state pairs. The expert's demonstrations played
+    backwards visit the same states (a state critic cannot separate them) but not the same transitions."""
+    from xmorph.demos import collect_demonstrations, save_minari
+    from xmorph.experts.trained import load_expert_policy
+    from xmorph.registration import make_task_env
+    from xmorph.runs import Run
+
+    env = make_task_env("swimmer")
+    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
+                                   progress=False)
+    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
+    gaps = {}
+    for critic_input in ("state", "transition"):
+        cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), seed=0,
+                         critic_input=critic_input, explore_steps=256, inverse_pretrain_updates=5,
+                         predictor_epochs=1, pretrain_updates=5, hidden=(16,))
+        trainer = SAILTrainer(cfg, Run(tmp_path / critic_input, cfg.to_dict(), tensorboard=False))
+        trainer.pretrain_state_predictor()
+        expert = trainer.expert_critic_inputs
+        backwards = np.concatenate([trainer._expert_critic_inputs(dataclasses.replace(d, observations=d.observations[::-1].copy()))
+                                    for d in trainer.demos])
+        torch.manual_seed(0)
+        gaps[critic_input] = trainer.critic.fit(expert, backwards, steps=300, seed=0)
+        trainer.pretrain_inverse_dynamics()
+        trainer.pretrain_policy()
+        rollout = trainer.collect(np.random.default_rng(0))
+        rewards, _ = trainer.relabel_rewards(rollout)
+        assert rewards.shape == (len(rollout.actions),) and np.isfinite(rewards).all()
+        trainer.task.close()
+    assert expert.shape[1] == 16  # the transition critic's input: (s, s') of the 8-d swimmer state
+    assert gaps["transition"] > 0.5 and gaps["state"] < 0.1, gaps
+    with pytest.raises(Exception, match="critic_input must be"):
+        SAILConfig(expert="point", imitator="point", critic_input="action").resolved()
