@@ -166,7 +166,7 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     back = load_demos(folder, expert="swimmer", flat=True)
     assert len(back) == 2 and back[0].states.shape == (1001, 8)
     np.testing.assert_allclose(back[0].states, demos[0].observations)
-    cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), iterations=2,
+    cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=swimmer_expert_demos, iterations=2,
                      steps_per_iteration=256, explore_steps=256, predictor_epochs=2, inverse_pretrain_updates=5,
                      pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(16,),
                      value_warmup=0)
@@ -192,49 +192,49 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
         SAILConfig(expert="point", imitator="point", final_approach_cells=0.5).resolved()  # full state space
 
 
-def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_path):
-    """g of a heavy swimmer learnt from random actions never sees it swim (with the previous swimmer expert its
-    init scored 1.6 against 137.9 with BC exploration, see `SAILConfig.explore`); exploring by a BC policy of the
-    committed swimmer expert's demonstrations does: the explored states move forward at about half the expert's
-    speed (the heavier body is slower), random ones barely move."""
+
+@pytest.fixture(scope="module")
+def swimmer_expert_demos(tmp_path_factory) -> str:
+    """Two episodes of the committed swimmer expert on its own body, as a Minari dataset folder."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy
     from xmorph.registration import make_task_env
-    from xmorph.runs import Run
 
     env = make_task_env("swimmer")
     demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
                                    progress=False)
-    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
+    return str(save_minari(demos, "test/swimmer-expert-v0", env, tmp_path_factory.mktemp("data")))
+
+
+def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_path, swimmer_expert_demos):
+    """g of a heavy swimmer learnt from random actions never sees it swim (with the previous swimmer expert its
+    init scored 1.6 against 137.9 with BC exploration, see `SAILConfig.explore`); exploring by a BC policy of the
+    committed swimmer expert's demonstrations does: the explored states move forward at about half the expert's
+    speed (the heavier body is slower), random ones barely move."""
+    from xmorph.runs import Run
+
     speeds = {}
     for explore in ("random", "bc"):
-        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), seed=0,
+        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          explore=explore, explore_steps=1000, inverse_pretrain_updates=5, hidden=(64, 64))
         trainer = SAILTrainer(cfg, Run(tmp_path / explore, cfg.to_dict(), tensorboard=False))
         trainer.pretrain_inverse_dynamics()
         speeds[explore] = float(trainer._explored_states[:, 3].mean())  # x velocity of the tip
         trainer.task.close()
-    expert_speed = float(np.concatenate([d.states[:, 3] for d in demos]).mean())
+    expert_speed = float(np.concatenate([d.states[:, 3] for d in trainer.demos]).mean())
     assert speeds["bc"] > 0.35 * expert_speed > 0.05 and abs(speeds["random"]) < 0.1 * expert_speed, (speeds,
                                                                                                        expert_speed)
 
 
-def test_an_unclipped_prior_learns_and_proposes_actions_outside_the_box(tmp_path):
+def test_an_unclipped_prior_learns_and_proposes_actions_outside_the_box(tmp_path, swimmer_expert_demos):
     """`clip_prior=False`: g learns from exploration's actions as drawn (the swimmer expert's BC policy plus
     sigma noise leaves [-1, 1] often, the env clips them) and the prior's mean may leave the box; by default both
     stay inside it, and the env sees the same clipped actions either way."""
-    from xmorph.demos import collect_demonstrations, save_minari
-    from xmorph.experts.trained import load_expert_policy
-    from xmorph.registration import make_task_env
     from xmorph.runs import Run
 
-    env = make_task_env("swimmer")
-    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
-                                   progress=False)
-    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
     outside, explored = {}, {}
     for clip in (True, False):
-        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), seed=0,
+        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          explore_steps=1000, inverse_pretrain_updates=300, predictor_epochs=5, hidden=(64, 64),
                          clip_prior=clip)
         trainer = SAILTrainer(cfg, Run(tmp_path / f"clip{clip}", cfg.to_dict(), tensorboard=False))
@@ -252,21 +252,14 @@ def test_an_unclipped_prior_learns_and_proposes_actions_outside_the_box(tmp_path
     assert outside[False][0] > 0.1 and outside[False][1] > 0.05, outside
 
 
-def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_path):
+def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_path, swimmer_expert_demos):
     """`pretrain_rounds`: fit to the prior only at the expert's and the exploration's states, the pre-trained
     policy drifts from the prior on the states it reaches itself; with DAgger rounds it follows the prior there."""
-    from xmorph.demos import collect_demonstrations, save_minari
-    from xmorph.experts.trained import load_expert_policy
-    from xmorph.registration import make_task_env
     from xmorph.runs import Run
 
-    env = make_task_env("swimmer")
-    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
-                                   progress=False)
-    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
     errors, steps = {}, {}
     for rounds in (0, 2):
-        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), seed=0,
+        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          explore_steps=1000, inverse_pretrain_updates=300, predictor_epochs=5, pretrain_updates=300,
                          hidden=(64, 64), pretrain_rounds=rounds, pretrain_round_steps=1000)
         trainer = SAILTrainer(cfg, Run(tmp_path / f"r{rounds}", cfg.to_dict(), tensorboard=False))
@@ -285,21 +278,14 @@ def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_pat
     assert errors[2] < 0.5 * errors[0], errors
 
 
-def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_path):
+def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_path, swimmer_expert_demos):
     """`critic_input='transition'`: phi scores consecutive state pairs. The expert's demonstrations played
     backwards visit the same states (a state critic cannot separate them) but not the same transitions."""
-    from xmorph.demos import collect_demonstrations, save_minari
-    from xmorph.experts.trained import load_expert_policy
-    from xmorph.registration import make_task_env
     from xmorph.runs import Run
 
-    env = make_task_env("swimmer")
-    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
-                                   progress=False)
-    folder = save_minari(demos, "test/swimmer-expert-v0", env, tmp_path / "data")
     gaps = {}
     for critic_input in ("state", "transition"):
-        cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), seed=0,
+        cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          critic_input=critic_input, explore_steps=256, inverse_pretrain_updates=5,
                          predictor_epochs=1, pretrain_updates=5, hidden=(16,))
         trainer = SAILTrainer(cfg, Run(tmp_path / critic_input, cfg.to_dict(), tensorboard=False))
