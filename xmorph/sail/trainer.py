@@ -495,8 +495,7 @@ class SAILTrainer:
             return None
         segments = rollout.segments()
         states = [s for s, _ in segments]
-        # the policy's Gaussian samples, as the env applied them when g and the prior keep to the box
-        actions = [np.clip(a, -1.0, 1.0) if self.cfg.clip_prior else a for _, a in segments]
+        actions = [a for _, a in segments]
         self.inverse.add(*transitions(states, actions, self.space, self.cfg.lookahead))
         return self.inverse.update(self.cfg.inverse_updates, self.cfg.inverse_batch, rng)
 
