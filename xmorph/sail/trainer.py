@@ -167,11 +167,15 @@ class SAILConfig(RunConfig):
     pretrain_round_steps: int = 5000
     clip_prior: bool = True
     """Keep g and the prior inside the action box [-1, 1]: exploration's actions are stored as the env applies
-    them and the prior's mean is clamped. False: g also learns from exploration's actions as drawn (it learns
-    from the policy's unclipped Gaussian samples in every iteration anyway) and the prior's mean may leave the
-    box, as the policy's own mean may; the env clips both alike. A clamped prior holds the policy's mean inside
-    the box, away from the saturated actions a weak body needs: the swimmer expert saturates 82% of its actions
-    (|a| >= 0.99) on its own body, GAIL's and AIRL's heavy swimmers 86% and 95%, SAIL's 37-50%."""
+    them and the prior's mean is clamped. False: g also learns from exploration's actions as drawn and the
+    prior's mean may leave the box, as the policy's own mean may (the env clips both alike). Worse: on the heavy
+    swimmer (seed 0, target_kl 0.02) the prior's KL to the still frozen policy grew from 2 to 22 nats in the
+    value warm-up (g extrapolating past the box, presumably towards states the body cannot reach) and it ended at
+    190.6 against 240.2 (benchmarks/results/mismatch_heavy_swimmer_sail_{unclipped,tkl002}.json). The box is not
+    what holds that swimmer back either: SAIL's policies saturate 38-50% of their action entries against GAIL's
+    85% and the expert's 82% on its own body, but SAIL's init with its actions scaled by 1.3-10 saturates 86-98%
+    and scores 218-224 against 234 as it is (action_saturation_heavy_swimmer.json): its gait's timing differs
+    (joint angles spread 0.76 / 0.80 against GAIL's 0.61 / 0.67 and the expert's 0.56 / 0.62)."""
 
     # Wasserstein critic (Section 4.3)
     use_wasserstein: bool = True
