@@ -182,7 +182,10 @@ class SAILConfig(RunConfig):
     critic_input: str = "state"
     """What phi scores: 'state' (the paper: phi(s'), expert states against the imitator's) or 'transition'
     (phi(s, s') on consecutive states, as state-only adversarial imitation does, GAIfO): beyond the paper, for a
-    body whose dynamics differ from the expert's, the pair says how it moves and not only where it is."""
+    body whose dynamics differ from the expert's, the pair says how it moves and not only where it is. On the
+    heavy swimmer (seed 0) it ended at 240.5 against 235.1 with states, both at its init's level (234; runs at
+    e7f5bba, which also fit g on clipped samples: benchmarks/results/mismatch_heavy_swimmer_sail_{transition,
+    gclip}.json)."""
     critic_steps: int = 30
     gp_weight: float = 1.0
     reward_scale: float | None = None
