@@ -166,7 +166,7 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     back = load_demos(folder, expert="swimmer", flat=True)
     assert len(back) == 2 and back[0].states.shape == (1001, 8)
     np.testing.assert_allclose(back[0].states, demos[0].observations)
-    cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=swimmer_expert_demos, iterations=2,
+    cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), iterations=2,
                      steps_per_iteration=256, explore_steps=256, predictor_epochs=2, inverse_pretrain_updates=5,
                      pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(16,),
                      value_warmup=0)
