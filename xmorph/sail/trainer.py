@@ -479,7 +479,8 @@ class SAILTrainer:
         return rollout
 
     def relabel_rewards(self, rollout: Rollout) -> tuple[np.ndarray, float]:
-        """Train phi on expert vs imitator states (or transitions); r = scale * (phi(s') - E_expert[phi])."""
+        """Train phi on expert vs imitator states; r = scale * (phi(s') - E_expert[phi]), or with
+        `critic_input='transition'` phi on (s, s') pairs."""
         imitator = self.space(rollout.next_states)
         if self.cfg.critic_input == "transition":
             imitator = np.concatenate([self.space(rollout.states), imitator], axis=1)
