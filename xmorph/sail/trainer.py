@@ -169,9 +169,8 @@ class SAILConfig(RunConfig):
     """Keep g and the prior inside the action box [-1, 1]: exploration's actions are stored as the env applies
     them and the prior's mean is clamped. False: g also learns from exploration's actions as drawn and the
     prior's mean may leave the box, as the policy's own mean may (the env clips both alike). Worse: on the heavy
-    swimmer (seed 0, target_kl 0.02) the prior's KL to the still frozen policy grew from 2 to 22 nats in the
-    value warm-up (g extrapolating past the box, presumably towards states the body cannot reach) and it ended at
-    190.6 against 240.2 (benchmarks/results/mismatch_heavy_swimmer_sail_{unclipped,tkl002}.json). The box is not
+    swimmer (seed 0, target_kl 0.02) it ended at 190.6 against 240.2, its evaluations swinging between 35 and 225
+    (benchmarks/results/mismatch_heavy_swimmer_sail_{unclipped,tkl002}.json). The box is not
     what holds that swimmer back either: SAIL's policies saturate 38-50% of their action entries against GAIL's
     85% and the expert's 82% on its own body, but SAIL's init with its actions scaled by 1.3-10 saturates 86-98%
     and scores 218-224 against 234 as it is (action_saturation_heavy_swimmer.json): its gait's timing differs
