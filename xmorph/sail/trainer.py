@@ -559,14 +559,13 @@ class SAILTrainer:
         for t in range(steps):
             if behaviour is not None:
                 action = behaviour(obs)
-                if self.cfg.clip_prior:
-                    action = np.clip(action, -1.0, 1.0)
             elif t % self.cfg.explore_hold == 0:
                 action = rng.uniform(-1, 1, self.act_dim)
+            applied = np.clip(action, -1.0, 1.0)
             states.append(self._state(obs))
             obs_list.append(self.task.inputs(obs))
-            actions.append(action)
-            obs, _, terminated, truncated, _ = self.env.step(np.clip(action, -1.0, 1.0))
+            actions.append(applied if self.cfg.clip_prior else action)  # what g learns from (`clip_prior`)
+            obs, _, terminated, truncated, _ = self.env.step(applied)
             if terminated or truncated or t == steps - 1:
                 states.append(self._state(obs))
                 segments.append((np.array(states), np.array(actions)))
