@@ -284,3 +284,32 @@ def test_target_kl_stops_the_epochs_of_a_runaway_update():
     free, limited = update(None), update(0.01)
     assert free["ppo_epochs"] == 10 and free["approx_kl"] > 0.015  # the large step size does run away
     assert limited["ppo_epochs"] < 10 and limited["approx_kl"] < free["approx_kl"]
+
+
+def test_a_linear_learning_rate_schedule_anneals_to_zero_over_the_run():
+    from xmorph.errors import XmorphError
+    from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, ppo_update, progress_remaining
+
+    assert [progress_remaining(i, 4) for i in (1, 2, 4)] == [1.0, 0.75, 0.25]
+    assert PPOConfig(lr=1e-3, lr_schedule="linear").learning_rate(0.25) == pytest.approx(2.5e-4)
+    assert PPOConfig(lr=1e-3).learning_rate(0.25) == 1e-3
+    with pytest.raises(XmorphError, match="lr_schedule"):
+        PPOConfig(lr_schedule="cosine")
+
+    torch.manual_seed(0)
+    ac = ActorCritic(3, 2, hidden=(16,))
+    n = 64
+    obs = torch.randn(n, 3)
+    with torch.no_grad():
+        mean, log_std = ac.policy(obs)
+        log_probs = gaussian_log_prob(mean + 0.1, mean, log_std)
+    batch = Batch(obs=obs, actions=mean + 0.1, log_probs=log_probs,
+                  advantages=torch.randn(n), returns=torch.ones(n), prior_mean=torch.zeros(n, 2),
+                  prior_std=torch.ones(n, 2))
+    cfg = PPOConfig(lr=1e-3, epochs=1, minibatch_size=64, lr_schedule="linear")
+    opt = torch.optim.Adam(ac.parameters(), lr=cfg.lr)
+    ppo_update(ac, opt, batch, cfg, torch.Generator().manual_seed(1), progress=0.5)
+    assert opt.param_groups[0]["lr"] == pytest.approx(5e-4)
+    before = [p.detach().clone() for p in ac.parameters()]
+    ppo_update(ac, opt, batch, cfg, torch.Generator().manual_seed(1), progress=0.0)  # lr 0: nothing moves
+    assert all(torch.equal(b, p) for b, p in zip(before, ac.parameters()))

@@ -161,6 +161,17 @@ def test_a_larger_budget_extends_finished_cells_and_other_settings_are_refused(t
     assert run_cell(_tiny_sail_cell(demos, 2), tmp_path / "extended") == extended  # as asked: the result
 
 
+def test_a_cell_that_anneals_its_learning_rate_is_not_extended(tmp_path, random_flat_dataset):
+    """A linear schedule runs its learning rate down over the budget: a larger budget is another run."""
+    from xmorph.errors import XmorphError
+    from xmorph.suite import run_cell
+
+    demos = random_flat_dataset("swimmer", steps=20)
+    run_cell(_tiny_sail_cell(demos, 1, ppo={"lr_schedule": "linear"}), tmp_path)
+    with pytest.raises(XmorphError, match="anneals its learning rate over 1 iterations"):
+        run_cell(_tiny_sail_cell(demos, 2, ppo={"lr_schedule": "linear"}), tmp_path)
+
+
 def test_a_bc_cell_is_checked_on_the_fields_it_reads_only(tmp_path, random_flat_dataset):
     """A suite's PPO settings do not concern BC (its finished cell is kept); its own fields do."""
     from xmorph.errors import XmorphError

@@ -19,7 +19,7 @@ from tqdm.auto import tqdm
 
 from xmorph.policy import policy_entry
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update
+from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update, progress_remaining
 from xmorph.sail.rollout import Rollout, collect, ppo_batch
 
 
@@ -67,7 +67,8 @@ def train_on_env_reward(run: Run, cfg: EnvRewardConfig, env, ac: ActorCritic,
         rng = np.random.default_rng([cfg.seed, 2, iteration])
         gen = torch.Generator().manual_seed(int(np.random.SeedSequence([cfg.seed, 3, iteration]).generate_state(1)[0]))
         rollout = collect(env, ac.policy, cfg.steps_per_iteration, rng, inputs_of)
-        stats = ppo_update(ac, optimizer, ppo_batch(ac, rollout, rollout.rewards, cfg.ppo), cfg.ppo, gen)
+        stats = ppo_update(ac, optimizer, ppo_batch(ac, rollout, rollout.rewards, cfg.ppo), cfg.ppo, gen,
+                           progress=progress_remaining(iteration, total))
         if cfg.min_log_std is not None:  # a floor on the std keeps PPO exploring
             with torch.no_grad():
                 ac.policy.log_std.clamp_(min=cfg.min_log_std)

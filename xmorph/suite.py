@@ -155,6 +155,9 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
     if after < before:
         raise XmorphError(f"cell {cell.name} in {run_dir.parent} was trained for {before} iterations, more than the "
                           f"{after} asked for: use another suite folder for a smaller budget")
+    if after > before and saved.get("ppo", {}).get("lr_schedule", "constant") != "constant":
+        raise XmorphError(f"cell {cell.name} in {run_dir.parent} anneals its learning rate over {before} iterations: "
+                          "a larger budget is another run; use another suite folder")
     if after > before:
         atomic_write_text(run_dir / "config.yaml", yaml.safe_dump({**saved, "iterations": after}, sort_keys=False))
         done.unlink(missing_ok=True)

@@ -33,7 +33,8 @@ from xmorph.errors import XmorphError
 from xmorph.policy import policy_entry
 from xmorph.runs import Run, Stateful
 from xmorph.sail.nets import Normalizer, as_tensor, mlp
-from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update
+from xmorph.sail.ppo import (ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update,
+                             progress_remaining)
 from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.tasks import expert_demonstrations, make_task
 
@@ -169,7 +170,8 @@ class AdversarialTrainer:
             rewards = self.relabel_rewards(imitator, rollout.failed)
             batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo)
             stats = ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
-                               update_policy=self.iteration > cfg.value_warmup)
+                               update_policy=self.iteration > cfg.value_warmup,
+                               progress=progress_remaining(self.iteration, cfg.iterations))
             self.env_steps += cfg.steps_per_iteration
             metrics = {"env_steps": self.env_steps, "disc_loss": disc_loss, "reward_mean": float(rewards.mean()),
                        "env_reward_per_step": float(rollout.rewards.mean()),

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from xmorph.errors import XmorphError
 from xmorph.policy import GaussianMLPPolicy
 from xmorph.sail.nets import mlp
 
@@ -65,6 +66,23 @@ class PPOConfig:
     does); None runs every epoch. Without it the policy can run away within one update when the reward (a critic
     or discriminator retrained each iteration) moves: in the light_swimmer suite cells approx_kl reached 1.6 for
     SAIL and overflowed for GAIL (runs/suite-mismatch-swimmer, session 3)."""
+    lr_schedule: str = "constant"
+    """'constant' (lr throughout) or 'linear': lr x the fraction of the run's iterations left, reaching 0 at the
+    end (Stable-Baselines3's linear schedule, as its zoo trains MuJoCo bodies), so the final policy is not the
+    one an update happened to throw off."""
+
+    def __post_init__(self):
+        if self.lr_schedule not in ("constant", "linear"):
+            raise XmorphError(f"lr_schedule must be 'constant' or 'linear', got {self.lr_schedule!r}")
+
+    def learning_rate(self, progress_remaining: float) -> float:
+        """The step size when `progress_remaining` (1 at the first iteration, towards 0 at the last) is left."""
+        return self.lr * (progress_remaining if self.lr_schedule == "linear" else 1.0)
+
+
+def progress_remaining(iteration: int, iterations: int) -> float:
+    """SB3's progress_remaining for 1-based `iteration` of `iterations`: 1 at the first, 1/iterations at the last."""
+    return 1.0 - (iteration - 1) / max(iterations, 1)
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:
@@ -128,11 +146,14 @@ class Batch:
 
 
 def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, cfg: PPOConfig,
-               gen: torch.Generator, update_policy: bool = True) -> dict[str, float]:
+               gen: torch.Generator, update_policy: bool = True, progress: float = 1.0) -> dict[str, float]:
     """Clipped surrogate - kl_coef * KL(pi || prior) and a value loss, over `epochs` passes of minibatches.
 
     With ``update_policy=False`` only the value network learns (the warm-up of the first iterations).
+    `progress` is the run's progress_remaining, for `cfg.lr_schedule`.
     """
+    for group in optimizer.param_groups:
+        group["lr"] = cfg.learning_rate(progress)
     n = len(batch.obs)
     stats = {"policy_loss": 0.0, "value_loss": 0.0, "kl_prior": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
     count, epochs_run, kl_passed = 0, 0, False

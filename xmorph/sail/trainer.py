@@ -34,7 +34,7 @@ from xmorph.runs import Run, Stateful
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, ppo_update
+from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, ppo_update, progress_remaining
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.sail.spaces import StateSpace
@@ -512,7 +512,8 @@ class SAILTrainer:
         prior_mean = self.prior.mean(as_tensor(rollout.states), self._goals(as_tensor(rollout.obs)))
         batch = ppo_batch(self.ac, rollout, rewards, cfg.ppo, prior_mean, self.prior.std(prior_mean))
         return ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
-                          update_policy=self.iteration > cfg.value_warmup)
+                          update_policy=self.iteration > cfg.value_warmup,
+                          progress=progress_remaining(self.iteration, cfg.iterations))
 
     def prior_policy(self):
         """``policy(obs) -> action``: the mean of the action prior, g(s, f(s)), with no policy network; for the
