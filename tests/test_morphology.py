@@ -94,6 +94,22 @@ def test_morphology_path_env_var(tmp_path, monkeypatch):
     assert "t_envvar_ant" in xmorph.list_morphologies()
 
 
+def test_a_body_in_the_env_var_folder_may_build_on_any_built_in_one(tmp_path):
+    """In a fresh process (a suite's Ray worker) the built-in folder loads fully before the env var's folders:
+    registering the first built-in body used to start on them, before their bases were there."""
+    import os
+    import subprocess
+    import sys
+
+    import xmorph.morphology as mm
+
+    (tmp_path / "stiff.yaml").write_text("name: t_envvar_swimmer\nbase: light_swimmer\nmodify: {gear: 2.0}\n")
+    done = subprocess.run([sys.executable, "-c", "import xmorph; print(xmorph.get_morphology('t_envvar_swimmer').base)"],
+                          env={**os.environ, mm.PATH_ENV_VAR: str(tmp_path)}, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "light_swimmer"
+
+
 def test_modifiers_compose_through_bases():
     xmorph.register_morphology(name="t_heavy", base="ant", modify={"density": 2.0})
     heavier = xmorph.register_morphology(name="t_heavier", base="t_heavy", modify={"density": 1.5})

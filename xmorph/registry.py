@@ -21,6 +21,7 @@ class SpecRegistry(Generic[T]):
         self._load_dir = load_dir
         self.specs: dict[str, T] = {}
         self._loaded: set[Path] = set()
+        self._loading = False
 
     def mark_loaded(self, directory: str | os.PathLike) -> Path:
         """Resolve a folder about to be loaded and remember it (so it is loaded once)."""
@@ -30,11 +31,26 @@ class SpecRegistry(Generic[T]):
         self._loaded.add(path)
         return path
 
+    def user_dirs(self) -> list[Path]:
+        """The folders besides the built-in one whose YAML files registered the specs held now (loaded by a
+        `--*-dir` option, the environment variable or a call), for processes that must see the same specs (a
+        suite's Ray workers). A folder whose files failed to load registered nothing and is left out."""
+        builtin = self.builtin_dir.resolve()
+        folders = {Path(spec.source).resolve().parent for spec in self.specs.values()  # type: ignore[attr-defined]
+                   if not spec.source.startswith("<")}  # type: ignore[attr-defined]
+        return sorted(d for d in folders if d != builtin)
+
     def ensure_loaded(self) -> None:
+        if self._loading:  # a spec registered while a folder loads asks again: finish the folders in order
+            return
         dirs = [self.builtin_dir] + [Path(p) for p in os.environ.get(self.env_var, "").split(os.pathsep) if p]
-        for d in dirs:
-            if d.resolve() not in self._loaded:
-                self._load_dir(d)
+        self._loading = True
+        try:
+            for d in dirs:
+                if d.resolve() not in self._loaded:
+                    self._load_dir(d)
+        finally:
+            self._loading = False
 
     def add(self, spec: T) -> T:
         self.specs[spec.name] = spec  # type: ignore[attr-defined]
