@@ -17,6 +17,7 @@ from pathlib import Path
 
 from benchmarks.common import RESULTS, record_start, write_result
 from xmorph.cli import _key_values
+from xmorph.morphology import load_morphology_dir
 from xmorph.suite import run_mismatch_suite
 
 
@@ -44,10 +45,14 @@ def main() -> None:
     parser.add_argument("--address", default=None)
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                         help="a config field for every cell, as for `xmorph suite mismatch --set`")
+    parser.add_argument("--morphology-dir", action="append", default=[], metavar="DIR",
+                        help="also load morphology YAMLs from DIR: bodies of your own as imitators")
     parser.add_argument("--name", default="mismatch")
     parser.add_argument("--note", default="", help="stored with the result (e.g. where the cells were trained)")
     args = parser.parse_args()
     record_start()
+    for folder in args.morphology_dir:
+        load_morphology_dir(folder)
     table = run_mismatch_suite(args.out, imitators=args.imitators, methods=args.methods, seeds=args.seeds,
                                steps=args.steps, num_demos=args.num_demos, eval_episodes=args.eval_episodes,
                                address=args.address, num_cpus=args.num_cpus,

@@ -44,6 +44,30 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     assert (tmp_path / "suite" / "mismatch.md").read_text().count("light_swimmer") == 2
 
 
+def test_a_users_body_joins_the_mismatch_suite_from_its_yaml_folder(cli, tmp_path, random_flat_dataset):
+    """A body of one's own built on the swimmer (a YAML in a --morphology-dir folder) runs as a Ray cell against
+    the swimmer's expert; its row has no paper figure. A body with no base is refused before anything runs."""
+    from xmorph.suite import expert_body
+
+    bodies = tmp_path / "bodies"
+    bodies.mkdir()
+    (bodies / "stiff.yaml").write_text("name: t_suite_stiff_swimmer\nbase: light_swimmer\nmodify: {gear: 2.0}\n")
+    code, _, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
+                       "--out", str(tmp_path / "experts" / "swimmer"))
+    assert code == 0, err
+    argv = ["--morphology-dir", str(bodies), "suite", "mismatch", "--out", str(tmp_path / "suite"),
+            "--experts-dir", str(tmp_path / "experts"), "--methods", "bc", "--num-demos", "1",
+            "--eval-episodes", "1", "--set", "updates=5", "--set", "hidden=[16]", "--num-cpus", "1"]
+    code, _, err = cli(*argv, "--imitators", "t_suite_stiff_swimmer")
+    assert code == 0, err
+    assert expert_body("t_suite_stiff_swimmer") == "swimmer"
+    (row,) = json.loads((tmp_path / "suite" / "mismatch.json").read_text())["rows"]
+    assert row["imitator"] == "t_suite_stiff_swimmer" and row["paper_sail_percent_of_expert"] is None
+    assert np.isfinite(row["mean_return"]) and "| - |" in (tmp_path / "suite" / "mismatch.md").read_text()
+    code, _, err = cli(*argv, "--imitators", "point")
+    assert code == 2 and "'point' has no base body" in err
+
+
 def test_suite_without_an_expert_says_how_to_get_one(cli, tmp_path):
     code, _, err = cli("suite", "mismatch", "--out", str(tmp_path / "s"), "--experts-dir", str(tmp_path),
                        "--imitators", "heavy_ant", "--methods", "bc")

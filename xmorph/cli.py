@@ -113,7 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
     m = s.add_parser("mismatch", help="heavy/light/disabled ant and swimmer: SAIL, BC, GAIL, BC+GAIL, AIRL")
     m.add_argument("--out", default="runs/suite-mismatch", help="suite folder (rerun to resume)")
     m.add_argument("--experts-dir", default="experts", help="holds <body>/expert.zip (xmorph expert train)")
-    m.add_argument("--imitators", nargs="+", default=None, help="default: all six")
+    m.add_argument("--imitators", nargs="+", default=None,
+                   help="default: the paper's six; or any body built on a standard one (`base: ant`, e.g. from "
+                        "--morphology-dir), taught by that body's expert")
     m.add_argument("--methods", nargs="+", default=None, help="default: sail bc gail bc_gail airl")
     m.add_argument("--seeds", type=int, nargs="+", default=[0])
     m.add_argument("--steps", type=int, default=300_000, help="env steps per cell (default: 300k)")

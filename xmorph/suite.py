@@ -11,7 +11,9 @@ success rate (mazes).
 
 The mismatch suite (the paper's appendix, Tables 4-5): every imitator in `MISMATCH` against the expert of its
 standard body, with SAIL, BC, GAIL, BC-initialised GAIL and AIRL on the same demonstrations (recorded once per
-expert from `experts/<body>/expert.zip`, see `xmorph expert train`).
+expert from `experts/<body>/expert.zip`, see `xmorph expert train`). A user's body built on a standard one
+(`base: ant` in its YAML, any depth) joins the suite the same way, against the expert of the body at the root of
+its bases (`expert_body`).
 """
 
 from __future__ import annotations
@@ -36,6 +38,22 @@ PAPER = {"disabled_ant": (3305.71, 6190.90), "heavy_ant": (5608.47, 6190.90), "l
          "disabled_swimmer": (287.71, 332.88), "heavy_swimmer": (286.4, 332.88),
          "light_swimmer": (342.61, 332.88)}
 METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
+
+
+def expert_body(imitator: str) -> str:
+    """The standard body whose expert teaches `imitator`: the paper's pairing for its six bodies, else the root
+    of the imitator's `base` chain (a registered morphology built on ant, swimmer, ...)."""
+    if imitator in MISMATCH:
+        return MISMATCH[imitator]
+    from xmorph.morphology import get_morphology
+
+    body = get_morphology(imitator)
+    while body.base:
+        body = get_morphology(body.base)
+    if body.name == imitator:
+        raise XmorphError(f"{imitator!r} has no base body whose expert could teach it: a mismatch body is built on "
+                          f"a standard one (`base: ant` in its YAML); the paper's are {', '.join(MISMATCH)}")
+    return body.name
 #: The config fields a BC cell reads (`_behavioural_cloning`); a suite's other `--set` fields do not concern it.
 BC_FIELDS = ("expert", "imitator", "maze", "demos", "num_demos", "demo_noise", "seed", "hidden", "updates")
 
@@ -194,6 +212,24 @@ def _behavioural_cloning(config: dict[str, Any], run_dir: Path):
     return ac.policy.frozen_act()
 
 
+def _user_spec_paths() -> dict[str, str]:
+    """The morphology and maze folders this process loaded (`--morphology-dir`, `--maze-dir`, the environment
+    variables), as the environment variables a Ray worker reads them from, so the cells see the same bodies and
+    mazes. On a cluster the folders must exist at the same paths on every node. Bodies registered by a Python
+    call live in this process only; put them in a YAML folder to run them as cells."""
+    from xmorph.maze import PATH_ENV_VAR as MAZE_PATH
+    from xmorph.maze import REGISTRY as MAZES
+    from xmorph.morphology import PATH_ENV_VAR as MORPHOLOGY_PATH
+    from xmorph.morphology import REGISTRY as MORPHOLOGIES
+
+    paths = {}
+    for registry, var in ((MORPHOLOGIES, MORPHOLOGY_PATH), (MAZES, MAZE_PATH)):
+        registry.ensure_loaded()
+        if registry.user_dirs():
+            paths[var] = os.pathsep.join(str(d) for d in registry.user_dirs())
+    return paths
+
+
 def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
               num_cpus: int | None = None) -> list[dict[str, Any]]:
     """Every cell as a Ray task (one CPU each) on a local Ray instance or the cluster at `address`."""
@@ -205,10 +241,12 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
             _reconcile(cell, Path(root) / cell.name)
     started = not ray.is_initialized()
     if started:
+        runtime_env = {"env_vars": _user_spec_paths()}
         if address:
-            ray.init(address=address, log_to_driver=False)
+            ray.init(address=address, log_to_driver=False, runtime_env=runtime_env)
         else:
-            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
+            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
+                     runtime_env=runtime_env)
     try:
         task = ray.remote(num_cpus=1)(run_cell)
         futures = {task.remote(cell, str(Path(root).resolve())): cell for cell in cells}
@@ -242,9 +280,7 @@ def mismatch_cells(demos: dict[str, str], imitators: list[str], methods: list[st
     iterations = max(1, steps // steps_per_iteration)
     cells = []
     for imitator, method, seed in itertools.product(imitators, methods, seeds):
-        if imitator not in MISMATCH:
-            raise XmorphError(f"{imitator!r} is not a mismatch body; known: {', '.join(MISMATCH)}")
-        expert = MISMATCH[imitator]
+        expert = expert_body(imitator)
         base = {"expert": expert, "imitator": imitator, "maze": None, "demos": demos[expert], "seed": seed}
         if method != "bc":
             base.update(iterations=iterations, steps_per_iteration=steps_per_iteration)
@@ -265,14 +301,14 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
     rows = []
     for (imitator, method), evaluations in sorted(groups.items()):
         returns = [e["mean_return"] for e in evaluations]
-        expert = expert_returns[MISMATCH[imitator]]
-        paper_sail, paper_expert = PAPER[imitator]
+        expert = expert_returns[expert_body(imitator)]
+        paper_sail, paper_expert = PAPER.get(imitator, (None, None))
         rows.append({"imitator": imitator, "method": method, "seeds": len(returns),
                      "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
                      # an ant that falls ends its episode early: its return says less than its length does
                      "mean_episode_length": float(np.mean([e["mean_length"] for e in evaluations])),
                      "expert_return": expert, "percent_of_expert": 100.0 * float(np.mean(returns)) / expert,
-                     "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert,
+                     "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert if paper_sail else None,
                      **({"expert_as_is_return": expert_as_is[imitator]} if expert_as_is else {})})
     as_is = bool(expert_as_is)
     lines = ["| imitator | method | return (mean +- std over seeds) | episode length | % of expert | paper SAIL % |"
@@ -281,9 +317,13 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
     for r in rows:
         lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
                      f"({r['seeds']}) | {r['mean_episode_length']:.0f} | {r['percent_of_expert']:.0f}% | "
-                     f"{r['paper_sail_percent_of_expert']:.0f}% |"
+                     f"{_percent(r['paper_sail_percent_of_expert'])} |"
                      + (f" {r['expert_as_is_return']:.1f} |" if as_is else ""))
     return "\n".join(lines) + "\n", {"rows": rows}
+
+
+def _percent(value: float | None) -> str:
+    return "-" if value is None else f"{value:.0f}%"
 
 
 def expert_as_is(expert_zip: str | Path, imitator: str, episodes: int, cache: Path) -> float:
@@ -318,7 +358,7 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
     imitators = imitators or list(MISMATCH)
     methods, seeds = methods or list(METHODS), seeds or [0]
     demos, expert_returns = {}, {}
-    for expert in sorted({MISMATCH[i] for i in imitators}):
+    for expert in sorted({expert_body(i) for i in imitators}):
         zip_path = Path(experts_dir) / expert / "expert.zip"
         if not zip_path.is_file():
             raise XmorphError(f"no {expert} expert at {zip_path}: train one with `xmorph expert train "
@@ -336,7 +376,7 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
         demos[expert] = str(folder)
     cells = mismatch_cells(demos, imitators, methods, seeds, steps, steps_per_iteration, eval_episodes, overrides)
     results = run_cells(cells, out / "cells", address=address, num_cpus=num_cpus)
-    as_is = {i: expert_as_is(Path(experts_dir) / MISMATCH[i] / "expert.zip", i, eval_episodes,
+    as_is = {i: expert_as_is(Path(experts_dir) / expert_body(i) / "expert.zip", i, eval_episodes,
                              out / "expert_as_is" / f"{i}.json") for i in imitators}
     markdown, table = mismatch_table(results, expert_returns, as_is)
     table.update(steps_per_cell=steps, seeds=seeds, num_demos=num_demos, eval_episodes=eval_episodes,
