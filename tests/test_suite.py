@@ -47,6 +47,7 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
 def test_a_users_body_joins_the_mismatch_suite_from_its_yaml_folder(cli, tmp_path, random_flat_dataset):
     """A body of one's own built on the swimmer (a YAML in a --morphology-dir folder) runs as a Ray cell against
     the swimmer's expert; its row has no paper figure. A body with no base is refused before anything runs."""
+    import xmorph
     from xmorph.suite import expert_body
 
     bodies = tmp_path / "bodies"
@@ -66,6 +67,9 @@ def test_a_users_body_joins_the_mismatch_suite_from_its_yaml_folder(cli, tmp_pat
     assert np.isfinite(row["mean_return"]) and "| - |" in (tmp_path / "suite" / "mismatch.md").read_text()
     code, _, err = cli(*argv, "--imitators", "point")
     assert code == 2 and "'point' has no base body" in err
+    xmorph.register_morphology(name="t_suite_python_swimmer", base="swimmer", modify={"density": 2.0})
+    code, _, err = cli(*argv, "--imitators", "t_suite_python_swimmer")
+    assert code == 2 and "registered by a Python call" in err
 
 
 def test_suite_without_an_expert_says_how_to_get_one(cli, tmp_path):

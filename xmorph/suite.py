@@ -38,6 +38,8 @@ PAPER = {"disabled_ant": (3305.71, 6190.90), "heavy_ant": (5608.47, 6190.90), "l
          "disabled_swimmer": (287.71, 332.88), "heavy_swimmer": (286.4, 332.88),
          "light_swimmer": (342.61, 332.88)}
 METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
+#: The config fields a BC cell reads (`_behavioural_cloning`); a suite's other `--set` fields do not concern it.
+BC_FIELDS = ("expert", "imitator", "maze", "demos", "num_demos", "demo_noise", "seed", "hidden", "updates")
 
 
 def expert_body(imitator: str) -> str:
@@ -54,8 +56,6 @@ def expert_body(imitator: str) -> str:
         raise XmorphError(f"{imitator!r} has no base body whose expert could teach it: a mismatch body is built on "
                           f"a standard one (`base: ant` in its YAML); the paper's are {', '.join(MISMATCH)}")
     return body.name
-#: The config fields a BC cell reads (`_behavioural_cloning`); a suite's other `--set` fields do not concern it.
-BC_FIELDS = ("expert", "imitator", "maze", "demos", "num_demos", "demo_noise", "seed", "hidden", "updates")
 
 
 @dataclass
@@ -352,10 +352,15 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
     imitators' bodies (the 'expert as is' column), write mismatch.md and mismatch.json."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy
+    from xmorph.morphology import get_morphology
     from xmorph.registration import make_task_env
 
     out = Path(out)
     imitators = imitators or list(MISMATCH)
+    for imitator in imitators:
+        if get_morphology(imitator).source.startswith("<") and imitator not in MISMATCH:
+            raise XmorphError(f"{imitator!r} was registered by a Python call, which the suite's Ray workers do not "
+                              "see: put its YAML in a folder and pass --morphology-dir (or $XMORPH_MORPHOLOGY_PATH)")
     methods, seeds = methods or list(METHODS), seeds or [0]
     demos, expert_returns = {}, {}
     for expert in sorted({expert_body(i) for i in imitators}):
