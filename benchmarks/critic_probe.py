@@ -14,25 +14,38 @@ largest |normalised input| of each policy on its own episodes.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
+import yaml
 
 from benchmarks.common import record_start, write_result
 
 
-def _episodes(task, policy, episodes: int) -> tuple[np.ndarray, float]:
-    obs_list, returns = [], []
+def _episodes(task, policy, episodes: int) -> tuple[list[np.ndarray], float]:
+    """Each episode's observations from its reset on, and the mean return."""
+    runs, returns = [], []
     for k in range(episodes):
         obs, _ = task.eval_env.reset(seed=10_000 + k)
-        total, done = 0.0, False
+        seen, total, done = [obs], 0.0, False
         while not done:
             obs, reward, terminated, truncated, _ = task.eval_env.step(policy(obs))
-            obs_list.append(obs)
+            seen.append(obs)
             total, done = total + float(reward), terminated or truncated
+        runs.append(np.array(seen))
         returns.append(total)
-    return np.array(obs_list), float(np.mean(returns))
+    return runs, float(np.mean(returns))
+
+
+def critic_inputs(episodes: list[np.ndarray], state_dim: int, transition: bool) -> np.ndarray:
+    """What the critic scores of whole episodes (observations from the reset on): the next states s', or with a
+    transition critic (`SAILConfig.critic_input`) the pairs (s, s') within each episode."""
+    states = [e[:, :state_dim] for e in episodes]
+    if transition:
+        return np.concatenate([np.concatenate([s[:-1], s[1:]], axis=1) for s in states])
+    return np.concatenate([s[1:] for s in states])
 
 
 def main() -> None:
@@ -55,19 +68,27 @@ def main() -> None:
     from xmorph.tasks import GymTask
 
     cells = f"{args.suite}/cells"
-    blob = torch.load(f"{cells}/{args.imitator}-sail-s{args.seed}/checkpoints/latest.pt", weights_only=False)
+    sail_cell = Path(f"{cells}/{args.imitator}-sail-s{args.seed}")
+    blob = torch.load(sail_cell / "checkpoints" / "latest.pt", weights_only=False)
     dim = blob["critic"]["normalizer.mean"].shape[0]
+    transition = yaml.safe_load((sail_cell / "config.yaml").read_text()).get("critic_input") == "transition"
+    if transition and args.split is not None:
+        raise SystemExit("--split reads a state critic's entries; this cell's critic scores (s, s') pairs")
+    state_dim = dim // 2 if transition else dim
     critic = WassersteinCritic(dim)
     critic.load_state_dict(blob["critic"])
-    # the critic's input: the first `dim` observation entries (the whole observation for a cell of 105-d states)
-    expert = np.concatenate([d.observations[1:, :dim] for d in load_demos(args.demos, expert=args.expert, flat=True)])
+    # the critic's states: the first `state_dim` observation entries (the whole observation for 105-d states)
+    expert = critic_inputs([d.observations for d in load_demos(args.demos, expert=args.expert, flat=True)],
+                           state_dim, transition)
     expert_t = torch.as_tensor(expert, dtype=torch.float32)
     task = GymTask(args.imitator)
     out: dict[str, Any] = {}
     for method in args.methods:
         run = f"{cells}/{args.imitator}-{method}-s{args.seed}"
-        obs, mean_return = _episodes(task, load_policy(run), args.episodes)
-        states = torch.as_tensor(obs[:, :dim], dtype=torch.float32).requires_grad_(True)
+        episodes, mean_return = _episodes(task, load_policy(run), args.episodes)
+        obs = np.concatenate([e[1:] for e in episodes])  # the states the policy reached
+        states = torch.as_tensor(critic_inputs(episodes, state_dim, transition), dtype=torch.float32)
+        states.requires_grad_(True)
         grad, = torch.autograd.grad(critic(states).sum(), states)
         grad2 = (grad * critic.normalizer.std).pow(2).mean(0).numpy()
         module = load_policy_module(f"{run}/checkpoints/latest.pt")
@@ -86,6 +107,7 @@ def main() -> None:
         print(method, {k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()})
     task.close()
     path = write_result(args.name, {"suite_folder": args.suite, "imitator": args.imitator, "critic_dim": dim,
+                                    "critic_input": "transition" if transition else "state",
                                     "episodes": args.episodes, "methods": out})
     print(f"wrote {path}")
 
