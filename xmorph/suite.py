@@ -225,9 +225,23 @@ def _user_spec_paths() -> dict[str, str]:
     paths = {}
     for registry, var in ((MORPHOLOGIES, MORPHOLOGY_PATH), (MAZES, MAZE_PATH)):
         registry.ensure_loaded()
-        if registry.user_dirs():
-            paths[var] = os.pathsep.join(str(d) for d in registry.user_dirs())
+        if folders := registry.user_dirs():
+            paths[var] = os.pathsep.join(str(d) for d in folders)
     return paths
+
+
+def _refuse_bodies_workers_cannot_see(cells: list[Cell]) -> None:
+    """A body registered by a Python call lives in this process only: a cell on a Ray worker would not find it."""
+    from xmorph.morphology import REGISTRY
+
+    REGISTRY.ensure_loaded()
+    for cell in cells:
+        for key in ("expert", "imitator"):
+            body = REGISTRY.specs.get(cell.config.get(key))
+            if body is not None and body.source.startswith("<"):
+                raise XmorphError(f"{body.name!r} was registered by a Python call, which the suite's Ray workers do "
+                                  "not see: put its YAML in a folder and pass --morphology-dir (or "
+                                  "$XMORPH_MORPHOLOGY_PATH)")
 
 
 def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
@@ -235,6 +249,7 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
     """Every cell as a Ray task (one CPU each) on a local Ray instance or the cluster at `address`."""
     import ray
 
+    _refuse_bodies_workers_cannot_see(cells)
     Path(root).mkdir(parents=True, exist_ok=True)
     for cell in cells:  # a changed setting is refused before anything runs (each task checks again)
         if cell.method in METHODS:
@@ -352,15 +367,10 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
     imitators' bodies (the 'expert as is' column), write mismatch.md and mismatch.json."""
     from xmorph.demos import collect_demonstrations, save_minari
     from xmorph.experts.trained import load_expert_policy
-    from xmorph.morphology import get_morphology
     from xmorph.registration import make_task_env
 
     out = Path(out)
     imitators = imitators or list(MISMATCH)
-    for imitator in imitators:
-        if get_morphology(imitator).source.startswith("<") and imitator not in MISMATCH:
-            raise XmorphError(f"{imitator!r} was registered by a Python call, which the suite's Ray workers do not "
-                              "see: put its YAML in a folder and pass --morphology-dir (or $XMORPH_MORPHOLOGY_PATH)")
     methods, seeds = methods or list(METHODS), seeds or [0]
     demos, expert_returns = {}, {}
     for expert in sorted({expert_body(i) for i in imitators}):
