@@ -38,7 +38,7 @@ def init_return(expert: str, imitator: str, demos: str, explore: str, seed: int,
         trainer.pretrain_state_predictor()
         trainer.pretrain_inverse_dynamics()
         trainer.pretrain_policy()
-        policy = trainer.evaluate(episodes)
+        policy = trainer.evaluate(episodes, policy=trainer.ac.policy)
         prior = trainer.task.evaluate(trainer.prior_policy(), episodes)
         trainer.task.close()
     return {"explore": explore, "seed": seed, "init_return": policy["mean_return"], "init_std": policy["std_return"],

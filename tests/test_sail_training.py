@@ -9,6 +9,7 @@ import torch
 
 from xmorph.policy import flatten_goal_obs
 from xmorph.sail.nets import as_tensor
+from xmorph.sail.ppo import PPOConfig
 from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer, train
 
 # A deliberately weak prior (5 demonstrations, a 2k-step exploration for g, no demonstration actions for g,
@@ -29,10 +30,12 @@ def test_point_imitating_point_improves_on_its_pretrained_policy(tmp_path):
     assert final > init and (final >= init + 0.3 or final >= 0.9), (init, evals)
 
 
-def test_resume_after_a_kill_gives_the_same_result(tmp_path, monkeypatch):
+@pytest.mark.parametrize("average_decay", [0.0, 0.5])
+def test_resume_after_a_kill_gives_the_same_result(tmp_path, monkeypatch, average_decay):
     cfg = SAILConfig(**{**WEAK_PRIOR, "explore_steps": 500, "eval_episodes": 3}, iterations=4,
                      steps_per_iteration=512, eval_every=2, checkpoint_every=2, predictor_epochs=5,
-                     inverse_pretrain_updates=100, pretrain_updates=100, seed=3)
+                     inverse_pretrain_updates=100, pretrain_updates=100, seed=3,
+                     ppo=PPOConfig(average_decay=average_decay))
     train(cfg, tmp_path / "straight", progress=False)
 
     original = SAILTrainer.collect
@@ -53,10 +56,17 @@ def test_resume_after_a_kill_gives_the_same_result(tmp_path, monkeypatch):
     assert a["iteration"] == b["iteration"] == 4
     for key in a["actor_critic"]:
         torch.testing.assert_close(a["actor_critic"][key], b["actor_critic"][key], rtol=0, atol=0)
+    for key in a["policy"]["state_dict"]:  # the deployed policy, the average if there is one
+        torch.testing.assert_close(a["policy"]["state_dict"][key], b["policy"]["state_dict"][key], rtol=0, atol=0)
+    averaged = a["policy"]["state_dict"]["mean.0.weight"]
+    trained = a["actor_critic"]["policy.mean.0.weight"]
+    assert torch.equal(averaged, trained) == (average_decay == 0.0)
     _, _, rows_a = _evals(tmp_path / "straight")
     _, _, rows_b = _evals(tmp_path / "killed")
     strip = lambda rows: [{k: v for k, v in r.items() if "seconds" not in k} for r in rows]  # noqa: E731
     assert strip(rows_a) == strip(rows_b)
+    # with an average deployed, the last policy is scored beside it at the end
+    assert ("eval_last_policy/success_rate" in rows_a[-1]) == (average_decay > 0)
 
 
 TINY = dict(WEAK_PRIOR, explore_steps=300, iterations=1, steps_per_iteration=256, predictor_epochs=2,

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from xmorph.errors import XmorphError
 from xmorph.policy import policy_entry
 from xmorph.runs import Run
 from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update, progress_remaining
@@ -51,6 +52,9 @@ def train_on_env_reward(run: Run, cfg: EnvRewardConfig, env, ac: ActorCritic,
     `start()` makes the first policy of a fresh run (a warm start, or input normalisation); a resumed run loads
     its checkpoint instead. `evaluate()` runs every `eval_every` iterations and at the end, its values logged
     under eval/; `postfix` names the one shown on the progress bar."""
+    if cfg.ppo.average_decay:
+        raise XmorphError("ppo.average_decay is for the imitation trainers (SAIL, GAIL, AIRL); PPO on the env's "
+                          "reward deploys its last policy")
     optimizer = torch.optim.Adam(ac.parameters(), lr=cfg.ppo.lr)
     iteration, env_steps = 0, 0
     parts = {"actor_critic": ac, "optimizer": optimizer}

@@ -33,7 +33,7 @@ from xmorph.errors import XmorphError
 from xmorph.policy import policy_entry
 from xmorph.runs import Run, Stateful
 from xmorph.sail.nets import Normalizer, as_tensor, mlp
-from xmorph.sail.ppo import (ActorCritic, PPOConfig, RunConfig, gaussian_log_prob, ppo_update,
+from xmorph.sail.ppo import (ActorCritic, PolicyAverage, PPOConfig, RunConfig, gaussian_log_prob, ppo_update,
                              progress_remaining)
 from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.tasks import expert_demonstrations, make_task
@@ -148,6 +148,7 @@ class AdversarialTrainer:
                                   cfg.ppo.gamma)
         self.disc.state_norm.fit(self.expert["s"])
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.deployed = PolicyAverage(self.ac.policy, cfg.ppo.average_decay)
         self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.disc_lr)
         self.iteration = self.env_steps = 0
 
@@ -157,6 +158,7 @@ class AdversarialTrainer:
             self.ac.policy.normalizer.fit(np.concatenate([d.policy_inputs() for d in self.demos]))
             if cfg.bc_init:
                 behavioural_cloning(self.demos, self.ac, BCConfig(updates=cfg.bc_updates, seed=cfg.seed))
+            self.deployed.restart(self.ac.policy)
             self.run.log(0, env_steps=0, **{f"init/{k}": v for k, v in self.evaluate().items()})
             self.save()
         bar = tqdm(total=cfg.iterations, initial=self.iteration, desc=cfg.method.upper(), unit="it",
@@ -172,12 +174,15 @@ class AdversarialTrainer:
             stats = ppo_update(self.ac, self.optimizer, batch, cfg.ppo, gen,
                                update_policy=self.iteration > cfg.value_warmup,
                                progress=progress_remaining(self.iteration, cfg.iterations))
+            self.deployed.update(self.ac.policy)
             self.env_steps += cfg.steps_per_iteration
             metrics = {"env_steps": self.env_steps, "disc_loss": disc_loss, "reward_mean": float(rewards.mean()),
                        "env_reward_per_step": float(rollout.rewards.mean()),
                        "iteration_seconds": time.perf_counter() - start, **stats}
             if self.iteration % cfg.eval_every == 0 or self.iteration == cfg.iterations:
                 metrics.update({f"eval/{k}": v for k, v in self.evaluate().items()})
+            if self.iteration == cfg.iterations and self.deployed.averaging:  # what the average is worth
+                metrics.update({f"eval_last_policy/{k}": v for k, v in self.evaluate(self.ac.policy).items()})
             self.run.log(self.iteration, **metrics)
             if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
                 self.save()
@@ -242,15 +247,18 @@ class AdversarialTrainer:
         mean, log_std = self.ac.policy(inputs)
         return gaussian_log_prob(actions, mean, log_std)
 
-    def evaluate(self) -> dict[str, Any]:
-        return self.task.evaluate(self.ac.policy.frozen_act(), self.cfg.eval_episodes)
+    def evaluate(self, policy: torch.nn.Module | None = None) -> dict[str, Any]:
+        """`eval_episodes` episodes of `policy`'s mean action; by default of the deployed policy (`PolicyAverage`)."""
+        policy = self.deployed.policy if policy is None else policy
+        return self.task.evaluate(policy.frozen_act(), self.cfg.eval_episodes)
 
     def _parts(self) -> dict[str, Stateful]:
         return {"actor_critic": self.ac, "optimizer": self.optimizer, "discriminator": self.disc,
-                "disc_optimizer": self.disc_optimizer}
+                "disc_optimizer": self.disc_optimizer,
+                **({"policy_average": self.deployed} if self.deployed.averaging else {})}
 
     def save(self) -> Path:
-        return self.run.save_training_state(self.iteration, self._parts(), policy=policy_entry(self.ac.policy),
+        return self.run.save_training_state(self.iteration, self._parts(), policy=policy_entry(self.deployed.policy),
                                             iteration=self.iteration, env_steps=self.env_steps)
 
     def load(self) -> bool:

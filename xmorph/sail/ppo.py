@@ -8,6 +8,7 @@ the next episode's first state).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass
 from typing import Any
@@ -70,10 +71,17 @@ class PPOConfig:
     """'constant' (lr throughout) or 'linear': lr x the fraction of the run's iterations left, reaching 0 at the
     end (Stable-Baselines3's linear schedule, as its zoo trains MuJoCo bodies), so the final policy is not the
     one an update happened to throw off."""
+    average_decay: float = 0.0
+    """Deploy an exponential moving average of the policy's weights, updated after every iteration's update
+    with this decay (0.9: about the last ten iterations), instead of the last policy: the one that is
+    evaluated, checkpointed for `xmorph evaluate` and scored by a suite (`PolicyAverage`). Training itself is
+    unchanged. 0 deploys the last policy (the paper)."""
 
     def __post_init__(self):
         if self.lr_schedule not in ("constant", "linear"):
             raise XmorphError(f"lr_schedule must be 'constant' or 'linear', got {self.lr_schedule!r}")
+        if not 0.0 <= self.average_decay < 1.0:
+            raise XmorphError(f"average_decay must be in [0, 1), got {self.average_decay}")
 
     def learning_rate(self, progress_remaining: float) -> float:
         """The step size when `progress_remaining` (1 at the first iteration, towards 0 at the last) is left."""
@@ -132,6 +140,49 @@ class ActorCritic(nn.Module):
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:
         return self.value(self.policy.normalizer(obs)).squeeze(-1)
+
+
+class PolicyAverage:
+    """The policy a run deploys: an exponential moving average of the trained policy's weights
+    (`PPOConfig.average_decay`), or, with decay 0, the trained policy itself.
+
+    PPO's last policy is whichever one the last update left, and on the mismatch ants that swings by over 1000
+    in return from one evaluation to the next (benchmarks/results/mismatch_ant_sail_s11_3seeds.json); an average
+    of the policies along the way (Polyak averaging, as in Nikishin et al. 2018's weight averaging for deep RL)
+    steadies it without changing what is trained. Buffers (the input normaliser's statistics) are copied, not
+    averaged."""
+
+    def __init__(self, policy: nn.Module, decay: float):
+        self.decay = decay
+        self.policy = copy.deepcopy(policy) if decay > 0 else policy
+
+    @property
+    def averaging(self) -> bool:
+        return self.decay > 0
+
+    @torch.no_grad()
+    def update(self, policy: nn.Module) -> None:
+        """Move the average towards `policy` (after an iteration's update)."""
+        self._blend(policy, 1.0 - self.decay)
+
+    @torch.no_grad()
+    def restart(self, policy: nn.Module) -> None:
+        """Make the average `policy` itself (once it is pre-trained, before the first iteration)."""
+        self._blend(policy, 1.0)
+
+    def _blend(self, policy: nn.Module, weight: float) -> None:
+        if not self.averaging:
+            return
+        for avg, p in zip(self.policy.parameters(), policy.parameters(), strict=True):
+            avg.lerp_(p, weight)
+        for avg, b in zip(self.policy.buffers(), policy.buffers(), strict=True):
+            avg.copy_(b)
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.policy.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.policy.load_state_dict(state)
 
 
 @dataclass

@@ -34,7 +34,7 @@ from xmorph.runs import Run, Stateful
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
 from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig, ppo_update, progress_remaining
+from xmorph.sail.ppo import ActorCritic, PolicyAverage, PPOConfig, RunConfig, ppo_update, progress_remaining
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.sail.spaces import StateSpace
@@ -304,6 +304,7 @@ class SAILTrainer:
                               init_log_std=float(np.log(cfg.sigma)), goal_input=self.task.goal_input,
                               policy=policy)
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.deployed = PolicyAverage(self.ac.policy, cfg.ppo.average_decay)
         self.iteration = 0
         self.env_steps = 0
         self.pretrain_env_steps = 0
@@ -322,6 +323,7 @@ class SAILTrainer:
                 self.pretrain_inverse_dynamics()
             with self._timed("pretrain_policy"):
                 self.pretrain_policy()
+            self.deployed.restart(self.ac.policy)
             init = self.evaluate()
             self.run.log(0, env_steps=0, pretrain_env_steps=self.pretrain_env_steps,
                          **{f"init/{k}": v for k, v in init.items()})
@@ -342,6 +344,7 @@ class SAILTrainer:
                 inverse_loss = self.update_inverse_dynamics(rollout, rng)
             with self._timed("ppo"):
                 stats = self.update_policy(rollout, rewards, gen)
+            self.deployed.update(self.ac.policy)
             self.env_steps += len(rollout.actions)
             metrics = {"env_steps": self.env_steps, "wasserstein": w_estimate,
                        **({} if inverse_loss is None else {"inverse_loss": inverse_loss}),
@@ -349,6 +352,8 @@ class SAILTrainer:
                        "iteration_seconds": time.perf_counter() - it_start, **stats}
             if self.iteration % cfg.eval_every == 0 or self.iteration == cfg.iterations:
                 metrics.update({f"eval/{k}": v for k, v in self.evaluate().items()})
+            if self.iteration == cfg.iterations and self.deployed.averaging:  # what the average is worth
+                metrics.update({f"eval_last_policy/{k}": v for k, v in self.evaluate(policy=self.ac.policy).items()})
             self.run.log(self.iteration, **metrics)
             if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
                 self.save()
@@ -526,8 +531,11 @@ class SAILTrainer:
         return act
 
     # ---- helpers --------------------------------------------------------------------------------------------
-    def evaluate(self, episodes: int | None = None) -> dict[str, Any]:
-        return self.task.evaluate(self.ac.policy.frozen_act(), episodes or self.cfg.eval_episodes)
+    def evaluate(self, episodes: int | None = None, policy: torch.nn.Module | None = None) -> dict[str, Any]:
+        """Episodes (`eval_episodes` by default) of `policy`'s mean action; by default of the deployed policy
+        (`PolicyAverage`)."""
+        policy = self.deployed.policy if policy is None else policy
+        return self.task.evaluate(policy.frozen_act(), episodes or self.cfg.eval_episodes)
 
     def _expert_sail_states(self, demo: Trajectory) -> np.ndarray:
         """The expert's states in the SAIL space: its whole state (same body) or its goal-space positions."""
@@ -591,10 +599,11 @@ class SAILTrainer:
         return {"actor_critic": self.ac, "optimizer": self.optimizer, "predictor": self.predictor,
                 "inverse": self.inverse, "inverse_optimizer": self.inverse.optimizer,
                 "inverse_replay": self.inverse.replay, "critic": self.critic,
-                "critic_optimizer": self.critic.optimizer}
+                "critic_optimizer": self.critic.optimizer,
+                **({"policy_average": self.deployed} if self.deployed.averaging else {})}
 
     def save(self) -> Path:
-        return self.run.save_training_state(self.iteration, self._parts(), policy=policy_entry(self.ac.policy),
+        return self.run.save_training_state(self.iteration, self._parts(), policy=policy_entry(self.deployed.policy),
                                             iteration=self.iteration, env_steps=self.env_steps,
                                             pretrain_env_steps=self.pretrain_env_steps, timings=self.timings)
 
