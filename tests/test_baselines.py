@@ -57,6 +57,29 @@ def test_gail_runs_resumes_and_bc_init_starts_from_bc(tmp_path):
     assert more["step"] == 3 and steps == [0, 1, 2, 3]
 
 
+def test_gail_deploys_the_average_of_its_policies_and_resumes_with_it(tmp_path):
+    """With ppo.average_decay the checkpoint's policy (what a suite scores) is the average, not the last policy;
+    the average is checkpointed and resumed with the rest."""
+    import torch
+
+    from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+    from xmorph.runs import Run
+    from xmorph.sail.ppo import PPOConfig
+
+    cfg = AdversarialConfig(method="gail", num_demos=3, iterations=2, steps_per_iteration=256, disc_steps=2,
+                            hidden=(16, 16), eval_every=1, eval_episodes=2, checkpoint_every=1, value_warmup=0,
+                            ppo=PPOConfig(average_decay=0.5))
+    last = train_adversarial(cfg, tmp_path / "run", progress=False)
+    assert "eval_last_policy/success_rate" in last
+    state = torch.load(tmp_path / "run" / "checkpoints" / "latest.pt", weights_only=False)
+    deployed = state["policy"]["state_dict"]["mean.0.weight"]
+    assert torch.equal(deployed, state["policy_average"]["mean.0.weight"])
+    assert not torch.equal(deployed, state["actor_critic"]["policy.mean.0.weight"])
+    run = Run(tmp_path / "run", resume=True, tensorboard=False)
+    run.update_config({**run.config, "iterations": 3})
+    assert train_adversarial(None, tmp_path / "run", resume=True, progress=False)["step"] == 3
+
+
 def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path, random_flat_dataset):
     from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
 

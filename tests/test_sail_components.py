@@ -313,3 +313,29 @@ def test_a_linear_learning_rate_schedule_anneals_to_zero_over_the_run():
     before = [p.detach().clone() for p in ac.parameters()]
     ppo_update(ac, opt, batch, cfg, torch.Generator().manual_seed(1), progress=0.0)  # lr 0: nothing moves
     assert all(torch.equal(b, p) for b, p in zip(before, ac.parameters()))
+
+
+def test_policy_average_is_an_exponential_moving_average_of_the_weights():
+    from xmorph.errors import XmorphError
+    from xmorph.policy import GaussianMLPPolicy
+    from xmorph.sail.ppo import PolicyAverage, PPOConfig
+
+    torch.manual_seed(0)
+    policy = GaussianMLPPolicy(3, 2, hidden=(8,))
+    same = PolicyAverage(policy, 0.0)
+    assert same.policy is policy and not same.averaging  # decay 0 deploys the trained policy itself
+    average = PolicyAverage(policy, 0.75)
+    average.restart(policy)
+    start = [p.detach().clone() for p in policy.parameters()]
+    with torch.no_grad():
+        for p in policy.parameters():
+            p.add_(1.0)
+        policy.normalizer.mean.fill_(5.0)
+    average.update(policy)
+    for avg, s in zip(average.policy.parameters(), start, strict=True):
+        torch.testing.assert_close(avg, s + 0.25)  # 0.75 x old + 0.25 x new
+    assert torch.equal(average.policy.normalizer.mean, policy.normalizer.mean)  # buffers are copied
+    average.restart(policy)
+    assert all(torch.equal(a, p) for a, p in zip(average.policy.parameters(), policy.parameters(), strict=True))
+    with pytest.raises(XmorphError, match="average_decay"):
+        PPOConfig(average_decay=1.0)
