@@ -23,6 +23,7 @@ def provenance() -> dict[str, Any]:
         except (OSError, subprocess.CalledProcessError):
             return "unknown"
 
+    import mujoco
     import numpy
     import torch
 
@@ -33,7 +34,8 @@ def provenance() -> dict[str, Any]:
         "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
                     "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
-                    "numpy": numpy.__version__, "torch_threads": torch.get_num_threads(),
+                    "numpy": numpy.__version__, "mujoco": mujoco.__version__,  # a new MuJoCo moves the numbers
+                    "torch_threads": torch.get_num_threads(),
                     # other jobs on the machine slow a timing down: the 1-minute load average when it started
                     "load_average_1min": os.getloadavg()[0]},
     }

@@ -32,6 +32,17 @@ def learning_curves(cells: Path) -> dict[str, list[list[float]]]:
     return curves
 
 
+def last_policy_returns(cells: Path) -> dict[str, float]:
+    """Per cell that deployed an average of its policies (`ppo.average_decay`): the final evaluation of the
+    last policy itself, logged beside the average's at the end of training."""
+    returns = {}
+    for metrics in sorted(cells.glob("*/metrics.jsonl")):
+        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+        if rows and "eval_last_policy/mean_return" in rows[-1]:
+            returns[metrics.parent.name] = rows[-1]["eval_last_policy/mean_return"]
+    return returns
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", required=True, help="the suite folder (resumed if it exists)")
@@ -58,7 +69,8 @@ def main() -> None:
                                address=args.address, num_cpus=args.num_cpus,
                                overrides=_key_values(args.set, "--set"))
     path = write_result(args.name, {"suite_folder": args.out, "note": args.note, **table,
-                                    "learning_curves": learning_curves(Path(args.out) / "cells")})
+                                    "learning_curves": learning_curves(Path(args.out) / "cells"),
+                                    "last_policy_returns": last_policy_returns(Path(args.out) / "cells")})
     info = json.loads(path.read_text())
     header = (f"Made by `{info['command']}` at commit {info['commit'][:7]}{' (dirty)' if info['dirty'] else ''} on "
               f"{info['machine']['cpus']} CPUs: {args.steps} env steps per cell, seeds {args.seeds}, "

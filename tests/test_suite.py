@@ -268,3 +268,17 @@ def test_a_finished_adversarial_cell_asked_for_again_is_its_result(method, tmp_p
     extended = run_cell(Cell("cell", method, {**config, "iterations": 2}, eval_episodes=1), tmp_path)
     fresh = run_cell(Cell("cell", method, {**config, "iterations": 2}, eval_episodes=1), tmp_path / "fresh")
     assert extended["evaluation"] == fresh["evaluation"] != first["evaluation"]
+
+
+def test_average_compare_pairs_the_evaluations_of_one_run_and_checks_it_repeated():
+    from benchmarks.average_compare import compare
+
+    last = {"learning_curves": {"a-sail-s0": [[0, 5.0], [10, 1.0], [20, 3.0]]}}
+    averaged = {"learning_curves": {"a-sail-s0": [[0, 5.0], [10, 2.0], [20, 2.5]]},
+                "last_policy_returns": {"a-sail-s0": 3.0}}
+    cell = compare(last, averaged)["cells"]["a-sail-s0"]
+    assert cell["same_init"] and cell["same_last_policy"] and cell["evaluations"] == 2
+    assert cell["averaged_above"] == 1 and (cell["last_final"], cell["averaged_final"]) == (3.0, 2.5)
+    assert cell["last_mean"] == 2.0 and cell["averaged_mean"] == 2.25
+    averaged["last_policy_returns"]["a-sail-s0"] = 4.0  # the averaged run's own last policy ended elsewhere
+    assert not compare(last, averaged)["summary"]["all_runs_repeated"]
