@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 
 
 def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
@@ -198,6 +199,23 @@ def test_a_cell_that_anneals_its_learning_rate_is_not_extended(tmp_path, random_
     run_cell(_tiny_sail_cell(demos, 1, ppo={"lr_schedule": "linear"}), tmp_path)
     with pytest.raises(XmorphError, match="anneals its learning rate over 1 iterations"):
         run_cell(_tiny_sail_cell(demos, 2, ppo={"lr_schedule": "linear"}), tmp_path)
+
+
+def test_a_ppo_field_an_older_folder_lacks_is_taken_at_its_default(tmp_path, random_flat_dataset):
+    """A cell folder from before `ppo.average_decay` existed ran without averaging: asked for again as it was, its
+    result stands; asked for with averaging, it is another run (and its checkpoints hold no average to resume)."""
+    from xmorph.errors import XmorphError
+    from xmorph.suite import run_cell
+
+    demos = random_flat_dataset("swimmer", steps=20)
+    done = run_cell(_tiny_sail_cell(demos, 1), tmp_path)
+    config = tmp_path / "light_swimmer-sail-s0" / "config.yaml"
+    saved = yaml.safe_load(config.read_text())
+    del saved["ppo"]["average_decay"]  # as an older xmorph wrote it
+    config.write_text(yaml.safe_dump(saved, sort_keys=False))
+    assert run_cell(_tiny_sail_cell(demos, 1), tmp_path) == done
+    with pytest.raises(XmorphError, match="other settings: ppo.average_decay"):
+        run_cell(_tiny_sail_cell(demos, 2, ppo={"average_decay": 0.9}), tmp_path)
 
 
 def test_a_bc_cell_is_checked_on_the_fields_it_reads_only(tmp_path, random_flat_dataset):

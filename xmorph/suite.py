@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -156,8 +156,11 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
     for key, value in wanted.items():
         if key in skip or key not in saved or (cell.method == "bc" and key not in BC_FIELDS):
             continue
-        if key == "ppo":
-            differ += [f"ppo.{k}" for k in value if k in saved["ppo"] and value[k] != saved["ppo"][k]]
+        if key == "ppo":  # a PPO field the folder lacks (added since) ran at its default, as old versions did
+            from xmorph.sail.ppo import PPOConfig
+
+            ran = {**asdict(PPOConfig()), **saved["ppo"]}
+            differ += [f"ppo.{k}" for k in value if k in ran and value[k] != ran[k]]
         elif key == "demos" and value and saved[key]:
             if os.path.realpath(value) != os.path.realpath(saved[key]):
                 differ.append(key)
