@@ -149,8 +149,10 @@ class PolicyAverage:
     PPO's last policy is whichever one the last update left, and on the mismatch ants that swings by over 1000
     in return from one evaluation to the next (benchmarks/results/mismatch_ant_sail_s11_3seeds.json); an average
     of the policies along the way (Polyak averaging, as in Nikishin et al. 2018's weight averaging for deep RL)
-    steadies it without changing what is trained. Buffers (the input normaliser's statistics) are copied, not
-    averaged."""
+    is meant to steady it without changing what is trained. Measured there (decay 0.9, heavy and disabled ant,
+    seeds 0-2, paired with the last policy at each of the runs' 90 evaluations): above the last policy in 45,
+    the swings between evaluations 1-28% smaller, no lift (benchmarks/results/average_compare_ant_sail.json);
+    so it is off by default. Buffers (the input normaliser's statistics) are copied, not averaged."""
 
     def __init__(self, policy: nn.Module, decay: float):
         self.decay = decay
