@@ -57,12 +57,17 @@ def compare(last: dict[str, Any], averaged: dict[str, Any]) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--last", required=True, help="result of the runs deploying their last policy")
+    parser.add_argument("--last", required=True, nargs="+",
+                        help="results of the runs deploying their last policy (a later file's cell replaces an "
+                             "earlier file's)")
     parser.add_argument("--averaged", required=True, help="result of the same runs deploying the average")
     parser.add_argument("--name", required=True)
     args = parser.parse_args()
     record_start()
-    last, averaged = (json.loads((RESULTS / f"{n}.json").read_text()) for n in (args.last, args.averaged))
+    last = {"learning_curves": {}}
+    for name in args.last:
+        last["learning_curves"].update(json.loads((RESULTS / f"{name}.json").read_text())["learning_curves"])
+    averaged = json.loads((RESULTS / f"{args.averaged}.json").read_text())
     result = compare(last, averaged)
     write_result(args.name, {"last": args.last, "averaged": args.averaged, **result})
     for name, c in result["cells"].items():
