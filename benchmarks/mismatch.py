@@ -21,26 +21,25 @@ from xmorph.morphology import load_morphology_dir
 from xmorph.suite import run_mismatch_suite
 
 
+def _cell_metrics(cells: Path):
+    """(cell name, its metrics.jsonl rows) for each cell with a training run."""
+    for metrics in sorted(cells.glob("*/metrics.jsonl")):
+        yield metrics.parent.name, [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+
+
 def learning_curves(cells: Path) -> dict[str, list[list[float]]]:
     """Per cell with a training run: [iteration, mean evaluation return] from its metrics.jsonl, iteration 0
     being the pre-trained init, so that a final score can be read against the run's own swings."""
-    curves = {}
-    for metrics in sorted(cells.glob("*/metrics.jsonl")):
-        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
-        curves[metrics.parent.name] = [[row["step"], value] for row in rows for key, value in row.items()
-                                       if key in ("init/mean_return", "eval/mean_return")]
-    return curves
+    return {name: [[row["step"], value] for row in rows for key, value in row.items()
+                   if key in ("init/mean_return", "eval/mean_return")]
+            for name, rows in _cell_metrics(cells)}
 
 
 def last_policy_returns(cells: Path) -> dict[str, float]:
     """Per cell that deployed an average of its policies (`ppo.average_decay`): the final evaluation of the
     last policy itself, logged beside the average's at the end of training."""
-    returns = {}
-    for metrics in sorted(cells.glob("*/metrics.jsonl")):
-        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
-        if rows and "eval_last_policy/mean_return" in rows[-1]:
-            returns[metrics.parent.name] = rows[-1]["eval_last_policy/mean_return"]
-    return returns
+    return {name: rows[-1]["eval_last_policy/mean_return"] for name, rows in _cell_metrics(cells)
+            if rows and "eval_last_policy/mean_return" in rows[-1]}
 
 
 def main() -> None:

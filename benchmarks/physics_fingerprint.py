@@ -2,7 +2,7 @@
 expert run on the heavy ant over 20 seeded episodes (the mismatch suite's 'expert as is'), with the MuJoCo and
 dm-control versions that produced it.
 
-    python -m benchmarks.physics_fingerprint --name physics_fingerprint_mujoco401
+    python -m benchmarks.physics_fingerprint --name physics_fingerprint_pinned
 
 The mismatch results at the pinned versions give 279.45332884653624 for it (`mismatch_ant_sail_s11_3seeds.json`,
 `expert_as_is_return` of heavy_ant); another number means other physics, and every result must be rerun to be
