@@ -16,6 +16,7 @@ import json
 from typing import Any
 
 from benchmarks.common import RESULTS, record_start, write_result
+from xmorph.suite import percent_text
 
 BASELINES = ("bc", "gail", "airl")
 
@@ -56,13 +57,15 @@ def targets(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def markdown(rows: list[dict[str, Any]], checks: list[dict[str, Any]]) -> str:
-    lines = ["| imitator | method | return (mean +- std over seeds) | episode length | % of expert | paper SAIL % "
-             "| expert as is | from (commit, steps per cell) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| imitator | method | return (mean +- std over seeds) | episode length | ended early / flipped "
+             "| % of expert | paper SAIL % | expert as is | from (commit, steps per cell) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         length = f"{r['mean_episode_length']:.0f}" if "mean_episode_length" in r else "-"
+        failed = f"{percent_text(r.get('ended_early_percent'))} / {percent_text(r.get('flipped_percent'))}"
         as_is = f"{r['expert_as_is_return']:.1f}" if "expert_as_is_return" in r else "-"
         lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
-                     f"({r['seeds']}) | {length} | {r['percent_of_expert']:.0f}% | "
+                     f"({r['seeds']}) | {length} | {failed} | {r['percent_of_expert']:.0f}% | "
                      f"{r['paper_sail_percent_of_expert']:.0f}% | {as_is} | `{r['source']}` ({r['commit']}, "
                      f"{r['steps_per_cell']}) |")
     lines += ["", "Targets of issue #5, per imitator:", "",

@@ -118,3 +118,45 @@ def test_this_install_simulates_as_the_committed_results_did():
     from benchmarks.physics_fingerprint import fingerprint
 
     assert fingerprint(episodes=2)["mean_return"] == pytest.approx(490.4543002479254, abs=1e-6)
+
+
+def _acting(task, at_step: int, change):
+    """A policy of zero actions that changes the eval env's state once, before its `at_step`-th action."""
+    steps = [0]
+
+    def act(obs):
+        steps[0] += 1
+        if steps[0] == at_step:
+            mj = task.eval_env.unwrapped
+            change(mj.data.qpos)
+            import mujoco
+
+            mujoco.mj_forward(mj.model, mj.data)
+        return np.zeros(task.act_dim)
+    return act
+
+
+def test_a_task_evaluation_says_how_episodes_failed():
+    """An ant turned upside down counts as flipped (Ant-v5 does not end its episode); one lifted above 1 m
+    ends its episode (Ant-v5's healthy range), which counts as ended early; a body without an upright part
+    reports no flips."""
+    from xmorph.tasks import GymTask
+
+    task = GymTask("ant")
+    standing = task.evaluate(lambda obs: np.zeros(task.act_dim), episodes=1)
+    assert standing["flip_rate"] == 0.0 and standing["terminated_rate"] == 0.0 and standing["mean_length"] == 1000
+
+    def upside_down(qpos):
+        qpos[3:7] = [0.0, 1.0, 0.0, 0.0]  # half a turn about x
+
+    def lifted(qpos):
+        qpos[2] = 1.5
+
+    flipped = task.evaluate(_acting(task, 3, upside_down), episodes=1)
+    assert flipped["flip_rate"] == 1.0
+    jumped = task.evaluate(_acting(task, 3, lifted), episodes=1)
+    assert jumped["terminated_rate"] == 1.0 and jumped["mean_length"] < 10 and jumped["flip_rate"] == 0.0
+    task.close()
+    swimmer = GymTask("swimmer")
+    assert "flip_rate" not in swimmer.evaluate(lambda obs: np.zeros(swimmer.act_dim), episodes=1)
+    swimmer.close()

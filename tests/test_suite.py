@@ -37,6 +37,8 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     lengths = {name: json.loads((tmp_path / "suite" / "cells" / f"light_swimmer-{name}-s0" / "result.json")
                                 .read_text())["evaluation"]["mean_length"] for name in rows}
     assert all(rows[name]["mean_episode_length"] == lengths[name] > 0 for name in rows)
+    # a swimmer's episodes run to the time limit, and it has no upright part to flip
+    assert all(r["ended_early_percent"] == 0.0 and r["flipped_percent"] is None for r in rows.values())
     done = tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "result.json"
     stamp = done.stat().st_mtime_ns
     code, _, err = cli(*argv)
@@ -100,6 +102,21 @@ def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
     sail = SAILConfig.from_dict(overrides)
     assert gail.ppo.kl_coef == 0.0 and gail.ppo.target_kl == 0.03 and gail.ppo.lr == 1e-4
     assert sail.ppo.kl_coef == 1.0 and sail.ppo.target_kl == 0.03 and sail.beta == 0.1
+
+
+def test_the_mismatch_table_says_how_episodes_failed_where_cells_recorded_it():
+    from xmorph.suite import mismatch_table
+
+    def result(seed, evaluation):
+        return {"config": {"imitator": "heavy_ant", "seed": seed}, "method": "sail", "evaluation": evaluation}
+
+    new = {"mean_return": 100.0, "mean_length": 900.0, "terminated_rate": 0.25, "flip_rate": 0.5}
+    old = {"mean_return": 200.0, "mean_length": 1000.0}  # a cell evaluated before the failures were recorded
+    markdown, table = mismatch_table([result(0, new), result(1, {**new, "terminated_rate": 0.75})], {"ant": 1000.0})
+    assert table["rows"][0]["ended_early_percent"] == 50.0 and table["rows"][0]["flipped_percent"] == 50.0
+    assert "| 50% / 50% |" in markdown
+    markdown, table = mismatch_table([result(0, new), result(1, old)], {"ant": 1000.0})
+    assert table["rows"][0]["ended_early_percent"] is None and "| - / - |" in markdown
 
 
 def test_mismatch_summary_targets_need_every_baseline_beaten():

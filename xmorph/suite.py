@@ -325,23 +325,35 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
                      "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
                      # an ant that falls ends its episode early: its return says less than its length does
                      "mean_episode_length": float(np.mean([e["mean_length"] for e in evaluations])),
+                     # how its episodes failed: ended early (an ant jumping out) and turned upside down
+                     "ended_early_percent": _mean_percent(evaluations, "terminated_rate"),
+                     "flipped_percent": _mean_percent(evaluations, "flip_rate"),
                      "expert_return": expert, "percent_of_expert": 100.0 * float(np.mean(returns)) / expert,
                      "paper_sail_percent_of_expert": 100.0 * paper_sail / paper_expert if paper_sail else None,
                      **({"expert_as_is_return": expert_as_is[imitator]} if expert_as_is else {})})
     as_is = bool(expert_as_is)
-    lines = ["| imitator | method | return (mean +- std over seeds) | episode length | % of expert | paper SAIL % |"
-             + (" expert as is |" if as_is else ""),
-             "| --- | --- | --- | --- | --- | --- |" + (" --- |" if as_is else "")]
+    lines = ["| imitator | method | return (mean +- std over seeds) | episode length | ended early / flipped "
+             "| % of expert | paper SAIL % |" + (" expert as is |" if as_is else ""),
+             "| --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if as_is else "")]
     for r in rows:
         lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
-                     f"({r['seeds']}) | {r['mean_episode_length']:.0f} | {r['percent_of_expert']:.0f}% | "
-                     f"{_percent(r['paper_sail_percent_of_expert'])} |"
+                     f"({r['seeds']}) | {r['mean_episode_length']:.0f} | {percent_text(r['ended_early_percent'])} / "
+                     f"{percent_text(r['flipped_percent'])} | {r['percent_of_expert']:.0f}% | "
+                     f"{percent_text(r['paper_sail_percent_of_expert'])} |"
                      + (f" {r['expert_as_is_return']:.1f} |" if as_is else ""))
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
-def _percent(value: float | None) -> str:
+def percent_text(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}%"
+
+
+def _mean_percent(evaluations: list[dict[str, Any]], key: str) -> float | None:
+    """The mean of a per-cell evaluation field in percent; None when a cell lacks it (evaluated before it
+    was recorded, or a body with no upright part)."""
+    if not all(key in e for e in evaluations):
+        return None
+    return 100.0 * float(np.mean([e[key] for e in evaluations]))
 
 
 def expert_as_is(expert_zip: str | Path, imitator: str, episodes: int, cache: Path) -> float:

@@ -102,18 +102,45 @@ class GymTask:
         raise XmorphError("a Gymnasium task has no goal: use a predictor without goal conditioning")
 
     def evaluate(self, policy: Callable, episodes: int, seed: int = 10_000) -> dict[str, Any]:
-        """Mean and spread of the undiscounted return over seeded episodes."""
-        returns, lengths = [], []
+        """Mean and spread of the undiscounted return over seeded episodes, and how episodes failed: the share
+        the task ended before its time limit (Ant-v5: the torso left 0.2-1.0 m, which the mismatch ants only
+        ever do upwards, jumping) and, for a body with an `upright` part, the share in which it turned upside
+        down (Ant-v5 goes on after a flip, with an ant that cannot right itself)."""
+        upside_down = self._upright_test()
+        returns, lengths, ended, flips = [], [], [], []
         for k in range(episodes):
             obs, _ = self.eval_env.reset(seed=seed + k)
-            total, steps, done = 0.0, 0, False
+            total, steps, done, flipped = 0.0, 0, False, False
             while not done:
                 obs, reward, terminated, truncated, _ = self.eval_env.step(policy(obs))
                 total, steps, done = total + float(reward), steps + 1, terminated or truncated
+                flipped = flipped or (upside_down is not None and upside_down())
             returns.append(total)
             lengths.append(steps)
-        return {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
-                "mean_length": float(np.mean(lengths))}
+            ended.append(bool(terminated))
+            flips.append(flipped)
+        result = {"mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+                  "mean_length": float(np.mean(lengths)), "terminated_rate": float(np.mean(ended))}
+        if upside_down is not None:
+            result["flip_rate"] = float(np.mean(flips))
+        return result
+
+    def _upright_test(self) -> Callable[[], bool] | None:
+        """``upside_down()`` for the eval env's body, or None when the morphology names no `upright` body."""
+        import mujoco
+
+        from xmorph.morphology import get_morphology
+
+        morph = get_morphology(self.body)
+        if not morph.upright_body:
+            return None
+        model, data = self.eval_env.unwrapped.model, self.eval_env.unwrapped.data
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, morph.upright_body)
+        if body < 0:
+            raise XmorphError(f"morphology {self.body!r}: its upright body {morph.upright_body!r} is not in "
+                              f"its task's model")
+        # z component of the body's z axis in world coordinates, as MazeEnv's flip test: 1 upright, < 0 flipped
+        return lambda: bool(data.xmat[body, 8] < morph.min_upright)
 
     def close(self) -> None:
         self.env.close()
