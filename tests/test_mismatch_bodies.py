@@ -160,3 +160,26 @@ def test_a_task_evaluation_says_how_episodes_failed():
     swimmer = GymTask("swimmer")
     assert "flip_rate" not in swimmer.evaluate(lambda obs: np.zeros(swimmer.act_dim), episodes=1)
     swimmer.close()
+
+
+def test_end_on_flip_ends_training_episodes_at_a_flip_and_leaves_the_score_alone():
+    from xmorph.tasks import EndOnFlip, make_task
+
+    task = make_task("ant", None, end_on_flip=True)
+    assert isinstance(task.env, EndOnFlip) and not isinstance(task.eval_env, EndOnFlip)
+    task.env.reset(seed=0)
+    _, _, terminated, _, info = task.env.step(np.zeros(task.act_dim))
+    assert not terminated and "flipped" not in info
+    mj = task.env.unwrapped
+    mj.data.qpos[3:7] = [0.0, 1.0, 0.0, 0.0]
+    import mujoco
+
+    mujoco.mj_forward(mj.model, mj.data)
+    _, _, terminated, truncated, info = task.env.step(np.zeros(task.act_dim))
+    assert terminated and not truncated and info["flipped"]
+    # the evaluation runs the standard task: a flipped ant goes on to the time limit
+    assert task.evaluate(_acting(task, 3, lambda qpos: qpos.__setitem__(slice(3, 7), [0, 1, 0, 0])),
+                         episodes=1)["mean_length"] == 1000
+    task.close()
+    with pytest.raises(xmorph.XmorphError, match="upright part"):
+        make_task("swimmer", None, end_on_flip=True)

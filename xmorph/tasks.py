@@ -69,17 +69,60 @@ class MazeTask:
         self.eval_env.close()
 
 
+def upside_down_test(env: gym.Env, body: str) -> Callable[[], bool] | None:
+    """``upside_down()`` for `env`'s simulation of the morphology `body`, or None when it names no `upright`
+    body: the z component of that body's z axis in world coordinates below the morphology's `upright.min`
+    (1 upright, < 0 flipped), as MazeEnv's flip test."""
+    import mujoco
+
+    from xmorph.morphology import get_morphology
+
+    morph = get_morphology(body)
+    if not morph.upright_body:
+        return None
+    model, data = env.unwrapped.model, env.unwrapped.data
+    part = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, morph.upright_body)
+    if part < 0:
+        raise XmorphError(f"morphology {body!r}: its upright body {morph.upright_body!r} is not in its task's "
+                          f"model")
+    return lambda: bool(data.xmat[part, 8] < morph.min_upright)
+
+
+class EndOnFlip(gym.Wrapper):
+    """Ends an episode as a failure (terminated, ``info["flipped"]``) once the body turns upside down.
+
+    Gymnasium's Ant-v5 goes on after a flip with an ant that cannot right itself: the rest of the episode only
+    teaches what the flipped body sees. Ending the episode there is the early termination that motion
+    imitation uses for a fallen character (Peng et al. 2018, DeepMimic); SAIL's absorbing failures then count
+    the flip's reward for ever after. For training only: scores are taken on the standard task."""
+
+    def __init__(self, env: gym.Env, body: str):
+        super().__init__(env)
+        self._upside_down = upside_down_test(env, body)
+        if self._upside_down is None:
+            raise XmorphError(f"end_on_flip needs a morphology with an upright part; {body!r} names none "
+                              f"(field 'upright: {{body: ..., min: ...}}')")
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if not terminated and self._upside_down():
+            terminated, info = True, {**info, "flipped": True}
+        return obs, reward, terminated, truncated, info
+
+
 class GymTask:
     kind = "gym"
     goal_input = "flat"
     cell_size = 1.0
     goal_in_obs = True
 
-    def __init__(self, body: str, task: str | None = None):
+    def __init__(self, body: str, task: str | None = None, end_on_flip: bool = False):
         from xmorph.registration import make_task_env
 
         self.body = body
         self.env = make_task_env(body, task)
+        if end_on_flip:  # the training env only: the score is the standard task's
+            self.env = EndOnFlip(self.env, body)
         self.eval_env = make_task_env(body, task)
         if not isinstance(self.env.observation_space, gym.spaces.Box):
             raise XmorphError(f"{self.env.spec.id}: a GymTask needs flat (Box) observations")
@@ -106,7 +149,7 @@ class GymTask:
         the task ended before its time limit (Ant-v5: the torso left 0.2-1.0 m, which the mismatch ants only
         ever do upwards, jumping) and, for a body with an `upright` part, the share in which it turned upside
         down (Ant-v5 goes on after a flip, with an ant that cannot right itself)."""
-        upside_down = self._upright_test()
+        upside_down = upside_down_test(self.eval_env, self.body)
         returns, lengths, ended, flips = [], [], [], []
         for k in range(episodes):
             obs, _ = self.eval_env.reset(seed=seed + k)
@@ -124,23 +167,6 @@ class GymTask:
         if upside_down is not None:
             result["flip_rate"] = float(np.mean(flips))
         return result
-
-    def _upright_test(self) -> Callable[[], bool] | None:
-        """``upside_down()`` for the eval env's body, or None when the morphology names no `upright` body."""
-        import mujoco
-
-        from xmorph.morphology import get_morphology
-
-        morph = get_morphology(self.body)
-        if not morph.upright_body:
-            return None
-        model, data = self.eval_env.unwrapped.model, self.eval_env.unwrapped.data
-        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, morph.upright_body)
-        if body < 0:
-            raise XmorphError(f"morphology {self.body!r}: its upright body {morph.upright_body!r} is not in "
-                              f"its task's model")
-        # z component of the body's z axis in world coordinates, as MazeEnv's flip test: 1 upright, < 0 flipped
-        return lambda: bool(data.xmat[body, 8] < morph.min_upright)
 
     def close(self) -> None:
         self.env.close()
@@ -160,9 +186,10 @@ def task_state_dims(body: str, obs_dim: int) -> int:
     return dims
 
 
-def make_task(body: str, maze: str | None) -> MazeTask | GymTask:
-    """A maze task when a maze is named, else the body's standard Gymnasium task."""
-    return MazeTask(body, maze) if maze else GymTask(body)
+def make_task(body: str, maze: str | None, end_on_flip: bool = False) -> MazeTask | GymTask:
+    """A maze task when a maze is named, else the body's standard Gymnasium task; `end_on_flip` ends a
+    standard task's training episodes at a flip (`EndOnFlip`; a maze ends them there already)."""
+    return MazeTask(body, maze) if maze else GymTask(body, end_on_flip=end_on_flip)
 
 
 def expert_demonstrations(expert: str, imitator: str, maze: str | None, demos: str | None, num_demos: int,

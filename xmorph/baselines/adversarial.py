@@ -71,6 +71,8 @@ class AdversarialConfig(RunConfig):
     reward -log(1 - D) is positive, so r for ever would pay the fall instead (its light ant fell within 52 steps
     with it, benchmarks/results/mismatch_ant_gail_absorbing.json); ending the episode already gives it the 0
     that an absorbing state the expert never visits would earn."""
+    end_on_flip: bool = False
+    """End a training episode at a flip, as `SAILConfig.end_on_flip`."""
     hidden: tuple[int, ...] = (256, 256, 256)
     init_log_std: float = float(np.log(0.3))
     value_warmup: int = 5
@@ -133,7 +135,7 @@ class AdversarialTrainer:
         if cfg.method == "airl" and cfg.maze:
             raise XmorphError("AIRL needs log pi(a|s) at the expert's states, which in a maze lack the goal the "
                               "policy sees: run it on a Gymnasium task (maze None)")
-        self.task = make_task(cfg.imitator, cfg.maze)
+        self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip)
         self.demos = expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos,
                                            cfg.demo_noise, cfg.seed)
         self.expert = _expert_transitions(self.demos, self.task)

@@ -194,6 +194,11 @@ class SAILConfig(RunConfig):
     reward r becomes r / (1 - gamma). The Wasserstein reward is negative on average on the imitator's states,
     so without this, ending an episode by falling over pays (the reward bias that Kostrikov et al.'s
     absorbing states remove in adversarial imitation)."""
+    end_on_flip: bool = False
+    """On a standard task, end a training episode as a failure once the body turns upside down
+    (`xmorph.tasks.EndOnFlip`; Ant-v5 goes on with a flipped ant that cannot right itself). The evaluation
+    runs the standard task. The table's disabled ants flip in 25-40% of their episodes
+    (benchmarks/results/failure_modes_ant_sail_s11.json)."""
 
     # PPO with KL prior (Section 4.4)
     use_kl: bool = True
@@ -263,7 +268,7 @@ class SAILTrainer:
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
-        self.task = make_task(cfg.imitator, cfg.maze)
+        self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip)
         self.env, self.eval_env = self.task.env, self.task.eval_env
         self.cell_size, self.goal_in_obs = self.task.cell_size, self.task.goal_in_obs
         self.time_limit = self.task.time_limit
