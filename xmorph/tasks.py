@@ -146,9 +146,9 @@ class GymTask:
 
     def evaluate(self, policy: Callable, episodes: int, seed: int = 10_000) -> dict[str, Any]:
         """Mean and spread of the undiscounted return over seeded episodes, and how episodes failed: the share
-        the task ended before its time limit (Ant-v5: the torso left 0.2-1.0 m, which the mismatch ants only
-        ever do upwards, jumping) and, for a body with an `upright` part, the share in which it turned upside
-        down (Ant-v5 goes on after a flip, with an ant that cannot right itself)."""
+        the task ended before its time limit (Ant-v5: the torso left 0.2-1.0 m) and, for a body with an
+        `upright` part, the share in which it turned upside down (Ant-v5 goes on after a flip, with an ant
+        that cannot right itself)."""
         upside_down = upside_down_test(self.eval_env, self.body)
         returns, lengths, ended, flips = [], [], [], []
         for k in range(episodes):
