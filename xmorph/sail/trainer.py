@@ -199,8 +199,9 @@ class SAILConfig(RunConfig):
     (`xmorph.tasks.EndOnFlip`; Ant-v5 goes on with a flipped ant that cannot right itself). The evaluation
     runs the standard task. The table's disabled ants flip in 25-40% of their episodes
     (benchmarks/results/failure_modes_ant_sail_s11.json); with this on (seeds 0-2) they flipped in 72% and
-    scored 786.8 +- 343.0 against 899.2 +- 95.8 (mismatch_disabled_ant_sail_endflip_s15.json): a flip then
-    costs its own step's reward for ever (`absorbing_failures`), milder than the flipped ant's later states."""
+    scored 786.8 +- 343.0 against 899.2 +- 95.8 (mismatch_disabled_ant_sail_endflip_s15.json); perhaps
+    since a flip then costs its own step's reward for ever (`absorbing_failures`), which may be milder than
+    the flipped ant's later states (a guess, not measured)."""
 
     # PPO with KL prior (Section 4.4)
     use_kl: bool = True
