@@ -7,9 +7,9 @@ samples, whose std for SAIL stays at the prior's sigma).
 
 For each cell folder of the suite (`--cells` picks some) this loads its latest checkpoint: `--policy deployed`
 is what the cell was scored by (the checkpoint's policy entry), `--policy last` the last trained policy (the
-same unless the run averaged its policies, `ppo.average_decay`). With noise 0 the evaluation is the suite's
-own (`GymTask.evaluate`: the same 20 seeded episodes), so each cell's `matches_suite` says whether it repeats
-the score the cell logged. Nothing is trained.
+same unless the run averaged its policies, `ppo.average_decay`). With noise 0 and `--episodes` the cell's
+`eval_episodes`, the evaluation is the suite's own (`GymTask.evaluate`: the same seeded episodes), so each
+cell's `matches_suite` says whether it repeats the score the cell logged. Nothing is trained.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
+import yaml
 
 from benchmarks.common import record_start, write_result
 
@@ -89,8 +90,9 @@ def main() -> None:
         finally:
             task.close()
         logged = logged_final(cell, args.policy)
+        same_episodes = args.episodes == yaml.safe_load((cell / "config.yaml").read_text())["eval_episodes"]
         cells[name] = {"noise": rows, "logged_final_return": logged,
-                       "matches_suite": None if logged is None or "0.0" not in rows or args.episodes != 20
+                       "matches_suite": None if logged is None or "0.0" not in rows or not same_episodes
                        else bool(np.isclose(rows["0.0"]["mean_return"], logged))}
     write_result(args.name, {"suite": args.suite, "policy": args.policy, "episodes": args.episodes,
                              "cells": cells})

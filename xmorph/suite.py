@@ -325,7 +325,7 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
                      "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
                      # an ant that falls ends its episode early: its return says less than its length does
                      "mean_episode_length": float(np.mean([e["mean_length"] for e in evaluations])),
-                     # how its episodes failed: ended by the task early (an ant's torso out of its height range), flipped
+                     # how its episodes failed: ended early by the task (an ant's torso out of range), flipped
                      "ended_early_percent": _mean_percent(evaluations, "terminated_rate"),
                      "flipped_percent": _mean_percent(evaluations, "flip_rate"),
                      "expert_return": expert, "percent_of_expert": 100.0 * float(np.mean(returns)) / expert,
