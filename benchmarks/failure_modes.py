@@ -7,7 +7,8 @@ samples, whose std for SAIL stays at the prior's sigma).
 
 For each cell folder of the suite (`--cells` picks some) this loads its latest checkpoint: `--policy deployed`
 is what the cell was scored by (the checkpoint's policy entry), `--policy last` the last trained policy (the
-same unless the run averaged its policies, `ppo.average_decay`). With noise 0 and `--episodes` the cell's
+same unless the run averaged its policies, `ppo.average_decay`), `--policy init` a SAIL cell's init (the policy
+pre-trained onto the prior, `checkpoints/pretrained.pt`; a GAIL or AIRL cell has none). With noise 0 and `--episodes` the cell's
 `eval_episodes`, the evaluation is the suite's own (`GymTask.evaluate`: the same seeded episodes), so each
 cell's `matches_suite` says whether it repeats the score the cell logged. Nothing is trained.
 """
@@ -26,10 +27,15 @@ from benchmarks.common import record_start, write_result
 
 
 def cell_policy(cell: Path, which: str) -> torch.nn.Module:
-    """The deployed or the last policy of a finished SAIL, GAIL or AIRL cell."""
+    """The deployed or the last policy of a finished SAIL, GAIL or AIRL cell, or a SAIL cell's init (the policy
+    pre-trained onto the prior, before PPO)."""
     from xmorph.policy import policy_from_entry
 
-    blob = torch.load(cell / "checkpoints" / "latest.pt", map_location="cpu", weights_only=False)
+    path = cell / "checkpoints" / ("pretrained.pt" if which == "init" else "latest.pt")
+    if not path.is_file():
+        raise SystemExit(f"{cell.name}: no {path.name} (only a SAIL cell has an init)" if which == "init"
+                         else f"{cell.name}: no {path.name}")
+    blob = torch.load(path, map_location="cpu", weights_only=False)
     policy = policy_from_entry(blob["policy"])
     if which == "last":
         prefix = "policy."
@@ -51,10 +57,13 @@ def noisy(act: Callable[[np.ndarray], np.ndarray], std: float, seed: int) -> Cal
 
 
 def logged_final(cell: Path, which: str) -> float | None:
-    """The cell's last logged evaluation of this policy (eval/ or eval_last_policy/)."""
+    """The cell's last logged evaluation of this policy (eval/, eval_last_policy/ or init/)."""
     import json
 
-    key = "eval_last_policy/mean_return" if which == "last" else "eval/mean_return"
+    if which == "init":
+        key = "init/mean_return"
+    else:
+        key = "eval_last_policy/mean_return" if which == "last" else "eval/mean_return"
     finals = [json.loads(line).get(key) for line in (cell / "metrics.jsonl").read_text().splitlines()]
     finals = [f for f in finals if f is not None]
     if which == "last" and not finals:  # a run that did not average logs its one policy under eval/
@@ -66,7 +75,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--suite", required=True, help="a suite folder (its cells/ are read)")
     parser.add_argument("--cells", nargs="+", default=None, help="cell names (default: every finished one)")
-    parser.add_argument("--policy", choices=["deployed", "last"], default="deployed")
+    parser.add_argument("--policy", choices=["deployed", "last", "init"], default="deployed")
     parser.add_argument("--noise", type=float, nargs="+", default=[0.0])
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--name", required=True)
