@@ -206,6 +206,13 @@ class SAILConfig(RunConfig):
     # PPO with KL prior (Section 4.4)
     use_kl: bool = True
     kl_coef: float = 1.0
+    """Weight of KL(pi || prior) in PPO's policy loss, against the clipped surrogate of normalised advantages.
+    The prior can carry a failure of its own: the disabled ant's inits, fit to it, flip in 45-70% of their
+    episodes. There 0.1 (seeds 0-2, sigma 0.3, target_kl 0.02) scored 1568.0 +- 330.0 against 899.2 +- 95.8 at
+    1.0, flipping in 0-40%; held-out seeds 3 and 4 scored 1679.7 / 1594.7. No KL prior at all (seed 0) scored
+    978.9, flipping in 5% but walking less (benchmarks/results/mismatch_disabled_ant_sail_{kl01_s16_3seeds,
+    kl01_seeds34_s16,nokl_s16}.json, failure_modes_disabled_ant_{init,sail_kl01}_s16.json). The default stays
+    1.0 (the other bodies' rows were measured there); the disabled ant's row in the suite's table is at 0.1."""
     iterations: int = 100
     steps_per_iteration: int = 2048
     value_warmup: int = 5
