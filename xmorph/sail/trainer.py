@@ -211,8 +211,11 @@ class SAILConfig(RunConfig):
     episodes. There 0.1 (seeds 0-2, sigma 0.3, target_kl 0.02) scored 1568.0 +- 330.0 against 899.2 +- 95.8 at
     1.0, flipping in 0-40%; held-out seeds 3 and 4 scored 1679.7 / 1594.7. No KL prior at all (seed 0) scored
     978.9, flipping in 5% but walking less (benchmarks/results/mismatch_disabled_ant_sail_{kl01_s16_3seeds,
-    kl01_seeds34_s16,nokl_s16}.json, failure_modes_disabled_ant_{init,sail_kl01}_s16.json). The default stays
-    1.0 (the other bodies' rows were measured there); the disabled ant's row in the suite's table is at 0.1."""
+    kl01_seeds34_s16,nokl_s16}.json, failure_modes_disabled_ant_{init,sail_kl01}_s16.json). On the swimmers
+    0.1 lifted SAIL too: disabled 303.4 +- 1.1 against 290.0 +- 1.5 (seeds 0, 1), light 377.7 and heavy 241.1
+    (seed 0; mismatch_{disabled_swimmer_sail_kl01_s16_2seeds,light_swimmer_sail_kl01_s16,
+    swimmer_sail_kl01_s16}.json). The default stays 1.0, at which the other rows of the suite's table were
+    measured; its disabled ant's and disabled swimmer's rows are at 0.1."""
     iterations: int = 100
     steps_per_iteration: int = 2048
     value_warmup: int = 5
