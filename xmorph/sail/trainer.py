@@ -212,9 +212,9 @@ class SAILConfig(RunConfig):
     1.0, flipping in 0-40%; held-out seeds 3 and 4 scored 1679.7 / 1594.7. No KL prior at all (seed 0) scored
     978.9, flipping in 5% but walking less (benchmarks/results/mismatch_disabled_ant_sail_{kl01_s16_3seeds,
     kl01_seeds34_s16,nokl_s16}.json, failure_modes_disabled_ant_{init,sail_kl01}_s16.json). On the swimmers
-    0.1 lifted SAIL too: disabled 303.4 +- 1.1 against 290.0 +- 1.5 (seeds 0, 1), light 377.7 and heavy 241.1
-    (seed 0; mismatch_{disabled_swimmer_sail_kl01_s16_2seeds,light_swimmer_sail_kl01_s16,
-    swimmer_sail_kl01_s16}.json). The default stays 1.0, at which the other rows of the suite's table were
+    0.1 lifted SAIL too: disabled 303.4 +- 1.1 against 290.0 +- 1.5 (seeds 0, 1; held-out 2, 3: 306.6 / 306.0),
+    light 377.7 and heavy 241.1 (seed 0; mismatch_{disabled_swimmer_sail_kl01_s16_2seeds,
+    disabled_swimmer_sail_kl01_seeds23_s16,light_swimmer_sail_kl01_s16,swimmer_sail_kl01_s16}.json). The default stays 1.0, at which the other rows of the suite's table were
     measured; its disabled ant's and disabled swimmer's rows are at 0.1."""
     iterations: int = 100
     steps_per_iteration: int = 2048
