@@ -9,8 +9,8 @@ For each cell folder of the suite (`--cells` picks some) this loads its latest c
 is what the cell was scored by (the checkpoint's policy entry), `--policy last` the last trained policy (the
 same unless the run averaged its policies, `ppo.average_decay`), `--policy init` a SAIL cell's init (the policy
 pre-trained onto the prior, `checkpoints/pretrained.pt`; a GAIL or AIRL cell has none). With noise 0 and
-`--episodes` the cell's `eval_episodes`, the evaluation is the suite's own (`GymTask.evaluate`: the same seeded episodes), so each
-cell's `matches_suite` says whether it repeats the score the cell logged. Nothing is trained.
+`--episodes` the cell's `eval_episodes`, the evaluation is the suite's own (`GymTask.evaluate`: the same seeded
+episodes), so each cell's `matches_suite` says whether it repeats the score the cell logged. Nothing is trained.
 """
 
 from __future__ import annotations
