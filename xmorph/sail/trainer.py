@@ -214,9 +214,11 @@ class SAILConfig(RunConfig):
     kl01_seeds34_s16,nokl_s16}.json, failure_modes_disabled_ant_{init,sail_kl01}_s16.json). On the swimmers
     0.1 lifted SAIL too: disabled 303.4 +- 1.1 against 290.0 +- 1.5 (seeds 0, 1; held-out 2, 3: 306.6 / 306.0),
     light 377.7 and heavy 241.1 (seed 0; mismatch_{disabled_swimmer_sail_kl01_s16_2seeds,
-    disabled_swimmer_sail_kl01_seeds23_s16,light_swimmer_sail_kl01_s16,swimmer_sail_kl01_s16}.json). The
-    default stays 1.0, at which the other rows of the suite's table were measured; its disabled ant's and
-    disabled swimmer's rows are at 0.1."""
+    disabled_swimmer_sail_kl01_seeds23_s16,light_swimmer_sail_kl01_s16,swimmer_sail_kl01_s16}.json); the heavy
+    ant (sigma 0.1) and the light ant, seed 0: 3519.2 and 2647.3 against 3232.2 and 2756.1 at 1.0
+    (mismatch_{heavy_ant_sail_sigma01_kl01,light_ant_sail_kl01}_s16.json). The default stays 1.0, at which
+    the other rows of the suite's table were measured; its disabled ant's and disabled swimmer's rows are at
+    0.1."""
     iterations: int = 100
     steps_per_iteration: int = 2048
     value_warmup: int = 5
