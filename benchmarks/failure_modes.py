@@ -33,8 +33,8 @@ def cell_policy(cell: Path, which: str) -> torch.nn.Module:
 
     path = cell / "checkpoints" / ("pretrained.pt" if which == "init" else "latest.pt")
     if not path.is_file():
-        raise SystemExit(f"{cell.name}: no {path.name} (only a SAIL cell has an init)" if which == "init"
-                         else f"{cell.name}: no {path.name}")
+        why = " (only a SAIL cell has an init)" if which == "init" else ""
+        raise SystemExit(f"{cell.name}: no {path.name}{why}")
     blob = torch.load(path, map_location="cpu", weights_only=False)
     policy = policy_from_entry(blob["policy"])
     if which == "last":
@@ -60,10 +60,7 @@ def logged_final(cell: Path, which: str) -> float | None:
     """The cell's last logged evaluation of this policy (eval/, eval_last_policy/ or init/)."""
     import json
 
-    if which == "init":
-        key = "init/mean_return"
-    else:
-        key = "eval_last_policy/mean_return" if which == "last" else "eval/mean_return"
+    key = {"init": "init/mean_return", "last": "eval_last_policy/mean_return", "deployed": "eval/mean_return"}[which]
     finals = [json.loads(line).get(key) for line in (cell / "metrics.jsonl").read_text().splitlines()]
     finals = [f for f in finals if f is not None]
     if which == "last" and not finals:  # a run that did not average logs its one policy under eval/

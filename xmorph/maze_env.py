@@ -83,8 +83,7 @@ class MazeEnv(maze_v4.MazeEnv):
         self.target_site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
         self._goal_index = list(self.morphology.goal_index)
         self._placement_index = self._root_qpos_index(model)
-        self._upright_body = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, self.morphology.upright_body)
-                              if self.morphology.upright_body else -1)
+        self._upside_down = self.morphology.upside_down_test(model, self.body_env.data)
         body_dim = self.body_env.observation_space.shape[0]
         keep = np.ones(body_dim, dtype=bool)
         if not self.morphology.goal_in_observation:
@@ -174,10 +173,7 @@ class MazeEnv(maze_v4.MazeEnv):
         return {"success": success, "goal_cell_reached": cell == self.goal_cell, "flipped": self._flipped()}
 
     def _flipped(self) -> bool:
-        if self._upright_body < 0:
-            return False
-        # z component of the body's z axis in world coordinates: 1 upright, < 0 upside down.
-        return bool(self.body_env.data.xmat[self._upright_body, 8] < self.morphology.min_upright)
+        return self._upside_down is not None and self._upside_down()
 
     def _root_qpos_index(self, model: mujoco.MjModel) -> list[int]:
         if self.morphology.root_joint:

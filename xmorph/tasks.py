@@ -71,21 +71,10 @@ class MazeTask:
 
 def upside_down_test(env: gym.Env, body: str) -> Callable[[], bool] | None:
     """``upside_down()`` for `env`'s simulation of the morphology `body`, or None when it names no `upright`
-    body: the z component of that body's z axis in world coordinates below the morphology's `upright.min`
-    (1 upright, < 0 flipped), as MazeEnv's flip test."""
-    import mujoco
-
+    body (`Morphology.upside_down_test`, MazeEnv's flip test)."""
     from xmorph.morphology import get_morphology
 
-    morph = get_morphology(body)
-    if not morph.upright_body:
-        return None
-    model, data = env.unwrapped.model, env.unwrapped.data
-    part = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, morph.upright_body)
-    if part < 0:
-        raise XmorphError(f"morphology {body!r}: its upright body {morph.upright_body!r} is not in its task's "
-                          f"model")
-    return lambda: bool(data.xmat[part, 8] < morph.min_upright)
+    return get_morphology(body).upside_down_test(env.unwrapped.model, env.unwrapped.data)
 
 
 class EndOnFlip(gym.Wrapper):
