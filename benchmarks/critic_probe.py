@@ -68,6 +68,7 @@ def fresh_wasserstein(expert: tuple[np.ndarray, np.ndarray], states: tuple[np.nd
     (expert, states) pair; its Wasserstein estimate on the second, held-out pair."""
     from xmorph.sail.critic import WassersteinCritic
 
+    expert, states = [[np.asarray(x, np.float32) for x in pair] for pair in (expert, states)]
     torch.manual_seed(seed)
     critic = WassersteinCritic(expert[0].shape[1])
     critic.normalizer.fit(expert[0])
