@@ -192,8 +192,14 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     assert chosen.resolved().sigma == 0.2
     # g of a mismatch body is pre-trained on 50k steps (the authors' transfer mode), one body's on 20k
     assert chosen.resolved().explore_steps == 50_000 and chosen.resolved().pretrain_rounds == 2
+    # and holds PPO to its prior, which it must leave more often, by a tenth of one body's weight
+    assert chosen.resolved().kl_coef == chosen.resolved().ppo.kl_coef == 0.1
     point = SAILConfig(expert="point", imitator="point").resolved()
     assert point.explore_steps == 20_000 and point.pretrain_rounds == 0
+    assert point.kl_coef == point.ppo.kl_coef == 1.0
+    assert SAILConfig(expert="point", imitator="point", use_kl=False).resolved().ppo.kl_coef == 0.0
+    with pytest.raises(Exception, match="kl_coef must be >= 0"):
+        SAILConfig(expert="point", imitator="point", kl_coef=-1.0).resolved()
     with pytest.raises(Exception, match="explore_steps must be >= 0"):
         SAILConfig(expert="point", imitator="point", explore_steps=-1).resolved()
     with pytest.raises(Exception, match="needs demos"):
@@ -301,8 +307,9 @@ def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_p
         trainer = SAILTrainer(cfg, Run(tmp_path / critic_input, cfg.to_dict(), tensorboard=False))
         trainer.pretrain_state_predictor()
         expert = trainer.expert_critic_inputs
-        backwards = np.concatenate([trainer._expert_critic_inputs(dataclasses.replace(d, observations=d.observations[::-1].copy()))
-                                    for d in trainer.demos])
+        backwards = np.concatenate([
+            trainer._expert_critic_inputs(dataclasses.replace(d, observations=d.observations[::-1].copy()))
+            for d in trainer.demos])
         torch.manual_seed(0)
         gaps[critic_input] = trainer.critic.fit(expert, backwards, steps=300, seed=0)
         trainer.pretrain_inverse_dynamics()

@@ -28,7 +28,7 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     rows = {r["method"]: r for r in table["rows"]}
     assert set(rows) == {"sail", "bc"} and table["steps_per_cell"] == 512
     sail_config = (tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "config.yaml").read_text()
-    assert "target_kl: 0.05" in sail_config and "kl_coef: 1.0" in sail_config
+    assert "target_kl: 0.05" in sail_config and "kl_coef: 0.1" in sail_config  # a mismatch body's lambda
     assert all(np.isfinite(r["mean_return"]) and r["paper_sail_percent_of_expert"] == pytest.approx(102.9, abs=0.1)
                for r in rows.values())
     as_is = json.loads((tmp_path / "suite" / "expert_as_is" / "light_swimmer.json").read_text())["mean_return"]

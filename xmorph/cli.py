@@ -50,7 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
     g.add_argument("--sigma", type=float, default=None,
                    help="std of the action prior (default: 0.1; 0.3 for a mismatch body)")
-    g.add_argument("--kl-coef", type=float, default=None, help="lambda, weight of the KL prior (default: 1)")
+    g.add_argument("--kl-coef", type=float, default=None,
+                   help="lambda, weight of the KL prior (default: 1; 0.1 for a mismatch body)")
     g.add_argument("--lookahead", type=int, default=None, help="predict k steps ahead (default: 1)")
     g.add_argument("--no-wasserstein", action="store_true", help="no Wasserstein reward")
     g.add_argument("--no-kl", action="store_true", help="no KL prior in the PPO objective")

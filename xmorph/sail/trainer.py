@@ -205,20 +205,20 @@ class SAILConfig(RunConfig):
 
     # PPO with KL prior (Section 4.4)
     use_kl: bool = True
-    kl_coef: float = 1.0
-    """Weight of KL(pi || prior) in PPO's policy loss, against the clipped surrogate of normalised advantages.
-    The prior can carry a failure of its own: the disabled ant's inits, fit to it, flip in 45-70% of their
-    episodes. There 0.1 (seeds 0-2, sigma 0.3, target_kl 0.02) scored 1568.0 +- 330.0 against 899.2 +- 95.8 at
-    1.0, flipping in 0-40%; held-out seeds 3 and 4 scored 1679.7 / 1594.7. No KL prior at all (seed 0) scored
-    978.9, flipping in 5% but walking less (benchmarks/results/mismatch_disabled_ant_sail_{kl01_s16_3seeds,
-    kl01_seeds34_s16,nokl_s16}.json, failure_modes_disabled_ant_{init,sail_kl01}_s16.json). On the swimmers
-    0.1 lifted SAIL too: disabled 303.4 +- 1.1 against 290.0 +- 1.5 (seeds 0, 1; held-out 2, 3: 306.6 / 306.0),
-    light 377.7 and heavy 241.1 (seed 0; mismatch_{disabled_swimmer_sail_kl01_s16_2seeds,
-    disabled_swimmer_sail_kl01_seeds23_s16,light_swimmer_sail_kl01_s16,swimmer_sail_kl01_s16}.json); the heavy
-    ant (sigma 0.1) and the light ant, seed 0: 3519.2 and 2647.3 against 3232.2 and 2756.1 at 1.0
-    (mismatch_{heavy_ant_sail_sigma01_kl01,light_ant_sail_kl01}_s16.json). The default stays 1.0, at which
-    the other rows of the suite's table were measured; its disabled ant's and disabled swimmer's rows are at
-    0.1."""
+    kl_coef: float | None = None
+    """lambda, the weight of KL(pi || prior) in PPO's policy loss, against the clipped surrogate of normalised
+    advantages (the paper gives no value). None: 0.1 for a mismatch body (another body's dynamics in the full
+    state space), else 1.0. A mismatch body's prior is fit to where the expert went and can carry a failure of
+    its own: the disabled ant's inits flip in 45-70% of their episodes, and at 1.0 PPO stayed near them.
+    300k steps per run, 0.1 against 1.0, mean +- std over seeds 0-2 (swimmers 0, 1), the ants with target_kl
+    0.02: disabled ant 1568.0 +- 330.0 against 899.2 +- 95.8 (held-out seeds 3, 4: 1679.7 / 1594.7; without the
+    KL prior, seed 0: 978.9), heavy ant at sigma 0.1 3437.8 +- 187.1 against 3155.4 +- 268.1, light ant
+    2594.5 +- 216.1 against 2679.6 +- 374.0 (within its seeds' spread), disabled swimmer 303.4 +- 1.1 against
+    290.0 +- 1.5, heavy swimmer 238.4 +- 2.7 against 174.0 +- 49.3, light swimmer 377.4 +- 0.3 against 369.9 +-
+    1.1 (benchmarks/results/mismatch_*_kl01_*.json; at 1.0 mismatch_{ant_sail_s11_3seeds,
+    heavy_ant_sail_sigma01_s15,light_ant_sail_s12_3seeds,swimmer_sail_s12}.json; the flips
+    failure_modes_disabled_ant_{init,sail_kl01}_s16.json).
+    Not the heavy ant's lever: at sigma 0.3 (seed 0) it scored 1844.7 at 0.1 against 1808.7 +- 225.2."""
     iterations: int = 100
     steps_per_iteration: int = 2048
     value_warmup: int = 5
@@ -245,7 +245,6 @@ class SAILConfig(RunConfig):
             raise XmorphError("a Gymnasium task has no goal space: use state_space 'full'")
         if not self.maze and not self.demos:
             raise XmorphError("a Gymnasium task (maze None) needs demos: a Minari dataset of the expert")
-        ppo = dataclasses.replace(self.ppo, kl_coef=self.kl_coef if self.use_kl else 0.0)
         goal_conditioned = space == "goal" if self.goal_conditioned is None else self.goal_conditioned
         policy = ("subgoal" if self.controller else "mlp") if self.policy == "auto" else self.policy
         if policy not in ("mlp", "subgoal"):
@@ -253,6 +252,10 @@ class SAILConfig(RunConfig):
         if policy == "subgoal" and not self.controller:
             raise XmorphError("policy 'subgoal' steers the imitator's controller: give a controller")
         mismatch_body = space == "full" and self.expert != self.imitator
+        kl_coef = (0.1 if mismatch_body else 1.0) if self.kl_coef is None else self.kl_coef
+        if kl_coef < 0:
+            raise XmorphError(f"kl_coef must be >= 0, got {kl_coef}")
+        ppo = dataclasses.replace(self.ppo, kl_coef=kl_coef if self.use_kl else 0.0)
         sigma = (0.3 if mismatch_body else 0.1) if self.sigma is None else self.sigma
         if sigma <= 0:
             raise XmorphError(f"sigma must be positive, got {sigma}")
@@ -273,7 +276,8 @@ class SAILConfig(RunConfig):
             raise XmorphError("final_approach_cells needs the goal space and a goal-conditioned predictor")
         return dataclasses.replace(self, state_space=space, ppo=ppo, hidden=tuple(self.hidden),
                                    goal_conditioned=goal_conditioned, policy=policy, explore=explore,
-                                   sigma=sigma, explore_steps=explore_steps, pretrain_rounds=rounds)
+                                   sigma=sigma, explore_steps=explore_steps, pretrain_rounds=rounds,
+                                   kl_coef=kl_coef)
 
 
 class SAILTrainer:
