@@ -90,7 +90,7 @@ def main() -> None:
     parser.add_argument("--expert", required=True)
     parser.add_argument("--demos", required=True)
     parser.add_argument("--methods", nargs="+", default=["sail"])
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0, help="the SAIL cell's seed, and the fresh critics'")
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--split", type=int, default=None)
     parser.add_argument("--fresh-critic", type=int, default=None, metavar="STEPS",
@@ -127,7 +127,8 @@ def main() -> None:
         # the floor: the expert's other demonstrations in the place of a method's episodes
         out["expert_held_out"] = {"fresh_critic_wasserstein": fresh_wasserstein(
             expert_halves, (quarters[2], quarters[3]), args.fresh_critic, args.seed),
-            "entry_wasserstein_mean": float(entry_wasserstein(expert, np.concatenate(quarters[2:])).mean())}
+            "entry_wasserstein_mean": float(entry_wasserstein(np.concatenate(quarters[:2]),
+                                                              np.concatenate(quarters[2:])).mean())}
         print("expert_held_out", out["expert_held_out"])
     for entry in args.methods:
         method, _, run = entry.partition("=")
