@@ -192,7 +192,8 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     assert chosen.resolved().sigma == 0.2
     # g of a mismatch body is pre-trained on 50k steps (the authors' transfer mode), one body's on 20k
     assert chosen.resolved().explore_steps == 50_000 and chosen.resolved().pretrain_rounds == 2
-    # and holds PPO to its prior, which it must leave more often, by a tenth of one body's weight
+    # and weighs the KL prior at 0.1, not 1.0: a mismatch body's prior, fit to the expert's states, can carry a
+    # failure of its own (the disabled ant's flips)
     assert chosen.resolved().kl_coef == chosen.resolved().ppo.kl_coef == 0.1
     point = SAILConfig(expert="point", imitator="point").resolved()
     assert point.explore_steps == 20_000 and point.pretrain_rounds == 0
