@@ -57,11 +57,6 @@ def critic_inputs(episodes: list[np.ndarray], state_dim: int, transition: bool) 
     return np.concatenate([s[1:] for s in states])
 
 
-def _halves(episodes: list[np.ndarray]) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Training and held-out episodes: every other one."""
-    return episodes[0::2], episodes[1::2]
-
-
 def fresh_wasserstein(expert: tuple[np.ndarray, np.ndarray], states: tuple[np.ndarray, np.ndarray], steps: int,
                       seed: int) -> float:
     """A new critic, normalised on the expert's training states as SAIL's is, trained for `steps` on the first
@@ -135,7 +130,8 @@ def main() -> None:
         run = run or f"{cells}/{args.imitator}-{method}-s{args.seed}"
         episodes, mean_return = _episodes(task, load_policy(run), args.episodes)
         obs = np.concatenate([e[1:] for e in episodes])  # the states the policy reached
-        states = torch.as_tensor(critic_inputs(episodes, state_dim, transition), dtype=torch.float32)
+        inputs = critic_inputs(episodes, state_dim, transition)
+        states = torch.as_tensor(inputs, dtype=torch.float32)
         states.requires_grad_(True)
         grad, = torch.autograd.grad(critic(states).sum(), states)
         grad2 = (grad * critic.normalizer.std).pow(2).mean(0).numpy()
@@ -145,9 +141,10 @@ def main() -> None:
                "wasserstein_to_expert": critic.wasserstein(expert_t, states.detach()),
                "max_abs_normalised_policy_input": float(np.abs(z).max())}
         if args.fresh_critic:
-            halves = tuple(critic_inputs(h, state_dim, transition) for h in _halves(episodes))
+            # training and held-out episodes: every other one
+            halves = tuple(critic_inputs(h, state_dim, transition) for h in (episodes[0::2], episodes[1::2]))
             row["fresh_critic_wasserstein"] = fresh_wasserstein(expert_halves, halves, args.fresh_critic, args.seed)
-            per_entry = entry_wasserstein(expert, critic_inputs(episodes, state_dim, transition))
+            per_entry = entry_wasserstein(expert, inputs)
             row.update(entry_wasserstein_mean=float(per_entry.mean()), entry_wasserstein=per_entry.round(3).tolist())
         row["run"] = run
         if args.split is not None:
