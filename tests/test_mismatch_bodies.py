@@ -64,6 +64,27 @@ def test_disabled_swimmer_first_segment_short_last_long():
     np.testing.assert_allclose(m.body_pos[_body(m, "mid")], 0.7 * b.body_pos[_body(b, "mid")], atol=1e-9)
 
 
+def test_the_authors_swimmer_bodies_in_benchmarks():
+    """benchmarks/bodies holds the heavy and disabled swimmers of the authors' code, which the README measures
+    beside the appendix's: density x3 and gear x2; the first segment x0.8 and the last x1.2."""
+    from pathlib import Path
+
+    import yaml
+
+    from xmorph.morphology import morphology_from_dict
+
+    folder = Path(__file__).resolve().parents[1] / "benchmarks" / "bodies"
+    body = {p.stem: morphology_from_dict(yaml.safe_load(p.read_text()), str(p)).compile()
+            for p in folder.glob("*_swimmer_authors.yaml")}
+    b = _compiled("swimmer")
+    heavy, disabled = body["heavy_swimmer_authors"], body["disabled_swimmer_authors"]
+    np.testing.assert_allclose(heavy.body_mass, 3.0 * b.body_mass, rtol=1e-6)
+    np.testing.assert_allclose(heavy.actuator_gear[:, 0], 2.0 * b.actuator_gear[:, 0])
+    for name, factor in {"torso": 0.8, "mid": 1.0, "back": 1.2}.items():
+        geoms = [g for g in range(b.ngeom) if b.geom_bodyid[g] == _body(b, name)]
+        np.testing.assert_allclose(_capsule_lengths(disabled, geoms), factor * _capsule_lengths(b, geoms), rtol=1e-6)
+
+
 @pytest.mark.parametrize("name, task, obs_dim", [
     ("heavy_ant", "Ant-v5", 105), ("light_ant", "Ant-v5", 105), ("disabled_ant", "Ant-v5", 105),
     ("heavy_swimmer", "Swimmer-v5", 8), ("light_swimmer", "Swimmer-v5", 8), ("disabled_swimmer", "Swimmer-v5", 8)])
