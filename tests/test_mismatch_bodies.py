@@ -28,6 +28,10 @@ def _subtree_geoms(model: mujoco.MjModel, root: str) -> list[int]:
     return [g for g in range(model.ngeom) if model.geom_bodyid[g] in bodies]
 
 
+def _body_geoms(model: mujoco.MjModel, name: str) -> list[int]:
+    return [g for g in range(model.ngeom) if model.geom_bodyid[g] == _body(model, name)]
+
+
 def _capsule_lengths(model: mujoco.MjModel, geoms: list[int]) -> np.ndarray:
     return np.array([2 * model.geom_size[g, 1] for g in geoms])
 
@@ -58,7 +62,7 @@ def test_disabled_swimmer_first_segment_short_last_long():
     m, b = _compiled("disabled_swimmer"), _compiled("swimmer")
     scale = {"torso": 0.7, "mid": 1.0, "back": 1.2}
     for body, factor in scale.items():
-        geoms = [g for g in range(b.ngeom) if b.geom_bodyid[g] == _body(b, body)]
+        geoms = _body_geoms(b, body)
         np.testing.assert_allclose(_capsule_lengths(m, geoms), factor * _capsule_lengths(b, geoms), rtol=1e-6)
     # the middle segment hangs where the shortened first one now ends
     np.testing.assert_allclose(m.body_pos[_body(m, "mid")], 0.7 * b.body_pos[_body(b, "mid")], atol=1e-9)
@@ -69,19 +73,18 @@ def test_the_authors_swimmer_bodies_in_benchmarks():
     beside the appendix's: density x3 and gear x2; the first segment x0.8 and the last x1.2."""
     from pathlib import Path
 
-    import yaml
-
     from xmorph.morphology import morphology_from_dict
+    from xmorph.registry import read_yaml
 
     folder = Path(__file__).resolve().parents[1] / "benchmarks" / "bodies"
-    body = {p.stem: morphology_from_dict(yaml.safe_load(p.read_text()), str(p)).compile()
+    body = {p.stem: morphology_from_dict(read_yaml(p), str(p)).compile()
             for p in folder.glob("*_swimmer_authors.yaml")}
     b = _compiled("swimmer")
     heavy, disabled = body["heavy_swimmer_authors"], body["disabled_swimmer_authors"]
     np.testing.assert_allclose(heavy.body_mass, 3.0 * b.body_mass, rtol=1e-6)
     np.testing.assert_allclose(heavy.actuator_gear[:, 0], 2.0 * b.actuator_gear[:, 0])
     for name, factor in {"torso": 0.8, "mid": 1.0, "back": 1.2}.items():
-        geoms = [g for g in range(b.ngeom) if b.geom_bodyid[g] == _body(b, name)]
+        geoms = _body_geoms(b, name)
         np.testing.assert_allclose(_capsule_lengths(disabled, geoms), factor * _capsule_lengths(b, geoms), rtol=1e-6)
 
 
