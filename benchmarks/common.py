@@ -33,12 +33,25 @@ def provenance() -> dict[str, Any]:
         "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
         "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+                    # chaotic rollouts (an ant's return) differ between CPU models and instruction sets
+                    "cpu_model": _cpu_info("model name"), "cpu_avx512": "avx512f" in _cpu_info("flags").split(),
                     "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
                     "numpy": numpy.__version__, "mujoco": mujoco.__version__,  # a new MuJoCo moves the numbers
                     "torch_threads": torch.get_num_threads(),
                     # other jobs on the machine slow a timing down: the 1-minute load average when it started
                     "load_average_1min": os.getloadavg()[0]},
     }
+
+
+def _cpu_info(key: str) -> str:
+    """The first `key` line of /proc/cpuinfo (Linux), or '' elsewhere."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(key):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return ""
 
 
 def env_step_rate(body: str, maze: str, steps: int = 2048, action_scale: float = 1.0) -> float:

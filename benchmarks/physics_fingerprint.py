@@ -4,9 +4,10 @@ dm-control versions that produced it.
 
     python -m benchmarks.physics_fingerprint --name physics_fingerprint_pinned
 
-The mismatch results at the pinned versions give 279.45332884653624 for it (`mismatch_ant_sail_s11_3seeds.json`,
-`expert_as_is_return` of heavy_ant); another number means other physics, and every result must be rerun to be
-compared with this install's.
+An ant's rollout is chaotic: the same install gives another number on another CPU model or instruction set
+(AVX-512 or not), so the result records the machine it ran on, and a number is only compared with one from the
+same kind of machine. It is a benchmark, not a test, for that reason; the expected values for the committed
+results are in docs/reproducing.md.
 """
 
 from __future__ import annotations

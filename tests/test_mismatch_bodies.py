@@ -135,15 +135,6 @@ def test_task_state_dims_is_checked():
         GymTask("wide_ant")
 
 
-def test_this_install_simulates_as_the_committed_results_did():
-    """The physics fingerprint of benchmarks/physics_fingerprint.py on 2 episodes: the committed ant expert on the
-    heavy ant. At the pinned mujoco 4.0.1 it is 490.454...; mujoco 4.1.0 gives 503.04. A failure here means the
-    committed results cannot be repeated with this install (see the pins in pyproject.toml)."""
-    from benchmarks.physics_fingerprint import fingerprint
-
-    assert fingerprint(episodes=2)["mean_return"] == pytest.approx(490.4543002479254, abs=1e-6)
-
-
 def _acting(task, at_step: int, change):
     """A policy of zero actions that changes the eval env's state once, before its `at_step`-th action."""
     steps = [0]
