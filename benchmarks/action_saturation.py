@@ -32,7 +32,7 @@ def _policy(spec: str):
         from xmorph.experts.trained import load_expert_policy
 
         return load_expert_policy(Path(spec))
-    from xmorph.policy import load_policy
+    from xmorph.rl.policy import load_policy
 
     return load_policy(spec)
 

@@ -25,8 +25,8 @@ import xmorph
 from benchmarks.common import record_start, write_result
 from xmorph.cli import _shipped_controller
 from xmorph.evaluate import evaluate_policy
-from xmorph.goal_controller import load_controller
-from xmorph.policy import policy_from_entry
+from xmorph.controller import load_controller
+from xmorph.rl.policy import policy_from_entry
 from xmorph.runs import Run
 from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
 

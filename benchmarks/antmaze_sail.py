@@ -25,7 +25,7 @@ import xmorph
 from benchmarks.common import RESULTS, record_start, write_result
 from xmorph.cli import _key_values, _shipped_controller
 from xmorph.evaluate import evaluate_policy
-from xmorph.policy import load_policy, policy_from_entry, save_policy
+from xmorph.rl.policy import load_policy, policy_from_entry, save_policy
 from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
 
 

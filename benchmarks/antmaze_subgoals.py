@@ -6,7 +6,7 @@ prior (the shipped controller following f's subgoals, no RL, i.e. SAIL's init) i
 
 `final_approach_cells` (optional third field) makes the goal itself the subgoal within that distance of it.
 `subgoal_cells` sets the lookahead k so that the point expert moves that far in k steps; `min_subgoal_cells`
-pushes closer subgoals out to that distance (`xmorph.policy.aim_through`). Each pair trains f with each seed as
+pushes closer subgoals out to that distance (`xmorph.rl.policy.aim_through`). Each pair trains f with each seed as
 `xmorph train` does and evaluates the init over `--episodes` episodes; writes
 benchmarks/results/<name>.json (default antmaze_subgoals).
 """

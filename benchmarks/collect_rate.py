@@ -34,7 +34,7 @@ def measure(steps: int, seed: int = 0) -> dict[str, float]:
 
     from xmorph.cli import _shipped_controller
     from xmorph.runs import Run
-    from xmorph.sail.rollout import collect
+    from xmorph.rl.rollout import collect
     from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
 
     torch.set_num_threads(1)

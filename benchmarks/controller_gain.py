@@ -3,7 +3,7 @@ ant's controller ships at gain 0.7.
 
     python -m benchmarks.controller_gain [--controller PATH] [--walks 50]
 
-For the open arena and the medium maze, `xmorph.goal_controller.path_following` (600-step walks along random
+For the open arena and the medium maze, `xmorph.controller.path_following` (600-step walks along random
 paths, the subgoal 0.45 cells ahead) of the controller at gains 1, 0.85, 0.7 and of the gain-1 controller with
 its actions clipped at 0.8, 0.7, 0.6. Writes benchmarks/results/controller_gain.json.
 """
@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from benchmarks.common import record_start, write_result
-from xmorph.goal_controller import ControllerConfig, load_controller, path_following
+from xmorph.controller import ControllerConfig, load_controller, path_following
 
 
 class _Clipped:

@@ -95,7 +95,7 @@ def main() -> None:
     record_start()
     torch.set_num_threads(1)
     from xmorph.demos import load_demos
-    from xmorph.policy import load_policy, load_policy_module
+    from xmorph.rl.policy import load_policy, load_policy_module
     from xmorph.sail.critic import WassersteinCritic
     from xmorph.tasks import GymTask
 

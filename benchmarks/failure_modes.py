@@ -29,7 +29,7 @@ from benchmarks.common import record_start, write_result
 def cell_policy(cell: Path, which: str) -> torch.nn.Module:
     """The deployed or the last policy of a finished SAIL, GAIL or AIRL cell, or a SAIL cell's init (the policy
     pre-trained onto the prior, before PPO)."""
-    from xmorph.policy import policy_from_entry
+    from xmorph.rl.policy import policy_from_entry
 
     path = cell / "checkpoints" / ("pretrained.pt" if which == "init" else "latest.pt")
     if not path.is_file():

@@ -63,9 +63,9 @@ def _resume(cell: Path, scratch: Path):
 
 def _batch(trainer, iteration: int):
     """One more iteration's rollout and PPO batch, made as the trainer makes them."""
-    from xmorph.sail.nets import as_tensor
-    from xmorph.sail.ppo import gaussian_kl
-    from xmorph.sail.rollout import ppo_batch
+    from xmorph.rl.nets import as_tensor
+    from xmorph.rl.ppo import gaussian_kl
+    from xmorph.rl.rollout import ppo_batch
     from xmorph.sail.trainer import SAILTrainer
 
     trainer.iteration = iteration
@@ -92,7 +92,7 @@ def _batch(trainer, iteration: int):
 
 
 def _update(trainer, batch, variant: dict[str, Any], seed: int) -> dict[str, float]:
-    from xmorph.sail.ppo import gaussian_kl, ppo_update
+    from xmorph.rl.ppo import gaussian_kl, ppo_update
 
     ac = copy.deepcopy(trainer.ac)
     ppo = trainer.cfg.ppo

@@ -21,7 +21,7 @@ import torch
 import xmorph
 from benchmarks.common import record_start, write_result
 from xmorph.evaluate import evaluate_policy
-from xmorph.policy import load_policy, policy_from_entry
+from xmorph.rl.policy import load_policy, policy_from_entry
 from xmorph.sail.trainer import SAILConfig, train
 
 WEAK = dict(num_demos=5, inverse_from_demos=False, explore_steps=2000, lookahead=1)

@@ -29,7 +29,7 @@ def run(name: str, iterations: int, fields: dict, imitator: str, demos: str, env
     import torch
 
     from xmorph.sail import trainer as sail
-    from xmorph.sail.ppo import PPOConfig
+    from xmorph.rl.ppo import PPOConfig
 
     torch.set_num_threads(1)
     ppo = PPOConfig(**fields.pop("ppo", {}))

@@ -12,7 +12,7 @@ from xmorph.demos import collect_demonstrations
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy
 from xmorph.experts import make_expert
-from xmorph.sail.ppo import ActorCritic
+from xmorph.rl.ppo import ActorCritic
 
 
 def test_behavioural_cloning_learns_the_point_expert():
@@ -64,7 +64,7 @@ def test_gail_deploys_the_average_of_its_policies_and_resumes_with_it(tmp_path):
 
     from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
     from xmorph.runs import Run
-    from xmorph.sail.ppo import PPOConfig
+    from xmorph.rl.ppo import PPOConfig
 
     cfg = AdversarialConfig(method="gail", num_demos=3, iterations=2, steps_per_iteration=256, disc_steps=2,
                             hidden=(16, 16), eval_every=1, eval_episodes=2, checkpoint_every=1, value_warmup=0,
@@ -106,7 +106,7 @@ def test_adversarial_rewards_absorb_a_failure_like_sails(method, tmp_path, rando
     with `absorbing_failures` (as in SAIL); other steps keep the discriminator's reward."""
     from xmorph.baselines.adversarial import AdversarialConfig, AdversarialTrainer
     from xmorph.runs import Run
-    from xmorph.sail.nets import as_tensor
+    from xmorph.rl.nets import as_tensor
 
     folder = random_flat_dataset("swimmer", steps=20)
     rng = np.random.default_rng(0)
@@ -262,7 +262,7 @@ def test_dense_ppo_killed_and_resumed_ends_as_one_never_interrupted(tmp_path, mo
 
     import xmorph.rl
     from xmorph.baselines.dense_ppo import DensePPOConfig, train_dense_ppo
-    from xmorph.sail.ppo import PPOConfig
+    from xmorph.rl.ppo import PPOConfig
 
     cfg = DensePPOConfig(morphology="point", maze="umaze", steps=3 * 256, steps_per_iteration=256,
                          hidden=(16,), eval_every=2, eval_episodes=1, checkpoint_every=1,

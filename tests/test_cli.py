@@ -98,7 +98,7 @@ def test_demos_then_evaluate(cli, tmp_path, monkeypatch):
 
 
 def test_evaluate_a_run_folder_uses_its_config(cli, tmp_path):
-    from xmorph.policy import GaussianMLPPolicy, policy_entry
+    from xmorph.rl.policy import GaussianMLPPolicy, policy_entry
     from xmorph.runs import Run
 
     run = Run(tmp_path / "run", {"imitator": "point", "maze": "umaze"}, tensorboard=False)

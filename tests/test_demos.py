@@ -29,7 +29,7 @@ def test_trajectories_keep_states_actions_positions_success(point_demos):
 def test_ant_states_include_xy():
     env = xmorph.make_maze_env("ant", "umaze")
     from xmorph.demos import rollout
-    from xmorph.policy import RandomPolicy
+    from xmorph.rl.policy import RandomPolicy
 
     t = rollout(env, RandomPolicy(env.action_space, seed=0), seed=0)
     assert t.states.shape[1] == 29
@@ -106,7 +106,7 @@ def test_flat_ant_demos_keep_observations_and_state_without_contact_forces(tmp_p
     """An Ant-v5 dataset keeps the 105-d observations the policy sees; its states are the first 27 (qpos[2:],
     qvel), as `Morphology.task_state_dims` says."""
     from xmorph.demos import rollout
-    from xmorph.policy import RandomPolicy
+    from xmorph.rl.policy import RandomPolicy
 
     env = xmorph.make_task_env("ant", max_episode_steps=15)
     policy = RandomPolicy(env.action_space, seed=0)

@@ -4,7 +4,7 @@ import pytest
 import xmorph
 from xmorph.evaluate import evaluate_policy, plot_trajectories, wilson_interval
 from xmorph.experts import make_expert
-from xmorph.policy import GaussianMLPPolicy, RandomPolicy, load_policy, save_policy
+from xmorph.rl.policy import GaussianMLPPolicy, RandomPolicy, load_policy, save_policy
 
 
 def test_wilson_interval_known_values():

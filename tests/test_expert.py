@@ -30,7 +30,7 @@ def test_expert_with_heavy_noise_still_reaches_the_goal():
 
 def test_random_policy_rarely_succeeds():
     """The success test above can fail: a random point mass does not cross the U-maze."""
-    from xmorph.policy import RandomPolicy
+    from xmorph.rl.policy import RandomPolicy
 
     env = xmorph.make_maze_env("point", "umaze")
     policy = RandomPolicy(env.action_space, seed=0)

@@ -1,9 +1,9 @@
 import numpy as np
 
 import xmorph
-from xmorph.goal_controller import (ControllerConfig, PathTask, SubgoalTask, in_line_of_sight, load_controller,
+from xmorph.controller import (ControllerConfig, PathTask, SubgoalTask, in_line_of_sight, load_controller,
                                    path_following, reach_accuracy, train_controller)
-from xmorph.policy import relative_goal_obs
+from xmorph.goals import relative_goal_obs
 
 
 def test_subgoals_are_nearby_and_on_free_floor():
@@ -58,7 +58,7 @@ def test_aim_through_pushes_close_subgoals_out_and_leaves_far_ones():
     torch and numpy agree."""
     import torch
 
-    from xmorph.policy import aim_through
+    from xmorph.goals import aim_through
 
     relative = np.array([[0.1, 0.0], [0.0, -0.2], [0.6, 0.8], [0.0, 0.0]])
     aimed = aim_through(relative, 0.5)

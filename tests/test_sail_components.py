@@ -7,7 +7,7 @@ import torch
 import xmorph
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import InverseDynamics, transitions
-from xmorph.sail.ppo import gae, gaussian_kl, gaussian_log_prob
+from xmorph.rl.ppo import gae, gaussian_kl, gaussian_log_prob
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.vae import StatePredictor
@@ -147,7 +147,7 @@ def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_
     """SubgoalPolicy = controller copy steered at f(p, goal): its mean equals g(s, f(s, goal)) of the prior (also
     with close subgoals aimed through, and with a controller shipped at a gain), its numpy copy equals its torch
     forward, and policy_entry/policy_from_entry rebuild it exactly."""
-    from xmorph.policy import GaussianMLPPolicy, policy_entry, policy_from_entry
+    from xmorph.rl.policy import GaussianMLPPolicy, policy_entry, policy_from_entry
     from xmorph.sail.inverse import GoalControllerInverse
     from xmorph.sail.prior import ActionPrior
     from xmorph.sail.spaces import StateSpace
@@ -198,10 +198,10 @@ def test_subgoal_policy_is_the_prior_at_the_start_and_survives_a_checkpoint(tmp_
 def test_a_failure_counts_as_staying_failed_for_ever():
     """collect() marks episodes that end without success (a flipped ant) as failed, and absorb_failures turns
     such a step's reward r into r / (1 - gamma), the return of receiving r at every later step."""
-    from xmorph.policy import flatten_goal_obs
+    from xmorph.goals import flatten_goal_obs
     from xmorph.registration import make_maze_env
-    from xmorph.sail.ppo import ActorCritic
-    from xmorph.sail.rollout import absorb_failures, collect
+    from xmorph.rl.ppo import ActorCritic
+    from xmorph.rl.rollout import absorb_failures, collect
 
     env = make_maze_env("ant", "umaze")
     ac = ActorCritic(31, 8, hidden=(8,), cell_size=4.0, init_log_std=0.5)  # wide noise: the ant soon flips
@@ -226,7 +226,7 @@ def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
 
 
 def test_numpy_mlp_folds_the_affine_maps_and_chained_layers_exactly():
-    from xmorph.sail.nets import mlp, numpy_mlp
+    from xmorph.rl.nets import mlp, numpy_mlp
 
     torch.manual_seed(0)
     first, second = mlp(3, 4, [5], activation=torch.nn.Tanh).double(), mlp(4, 2, [6]).double()
@@ -261,7 +261,7 @@ def test_final_approach_makes_the_goal_the_subgoal_near_it():
 
 
 def test_target_kl_stops_the_epochs_of_a_runaway_update():
-    from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, ppo_update
+    from xmorph.rl.ppo import ActorCritic, Batch, PPOConfig, ppo_update
 
     def update(target_kl):
         torch.manual_seed(0)
@@ -288,7 +288,7 @@ def test_target_kl_stops_the_epochs_of_a_runaway_update():
 
 def test_a_linear_learning_rate_schedule_anneals_to_zero_over_the_run():
     from xmorph.errors import XmorphError
-    from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, ppo_update, progress_remaining
+    from xmorph.rl.ppo import ActorCritic, Batch, PPOConfig, ppo_update, progress_remaining
 
     assert [progress_remaining(i, 4) for i in (1, 2, 4)] == [1.0, 0.75, 0.25]
     assert PPOConfig(lr=1e-3, lr_schedule="linear").learning_rate(0.25) == pytest.approx(2.5e-4)
@@ -317,8 +317,8 @@ def test_a_linear_learning_rate_schedule_anneals_to_zero_over_the_run():
 
 def test_policy_average_is_an_exponential_moving_average_of_the_weights():
     from xmorph.errors import XmorphError
-    from xmorph.policy import GaussianMLPPolicy
-    from xmorph.sail.ppo import PolicyAverage, PPOConfig
+    from xmorph.rl.policy import GaussianMLPPolicy
+    from xmorph.rl.ppo import PolicyAverage, PPOConfig
 
     torch.manual_seed(0)
     policy = GaussianMLPPolicy(3, 2, hidden=(8,))

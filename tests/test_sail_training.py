@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import torch
 
-from xmorph.policy import flatten_goal_obs
-from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import PPOConfig
+from xmorph.goals import flatten_goal_obs
+from xmorph.rl.nets import as_tensor
+from xmorph.rl.ppo import PPOConfig
 from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer, train
 
 # A deliberately weak prior (5 demonstrations, a 2k-step exploration for g, no demonstration actions for g,
@@ -105,7 +105,7 @@ def test_train_command_same_body(cli, tmp_path):
 def test_cross_morphology_sail_with_a_goal_controller(tmp_path, maze):
     """Point demonstrations, an ant imitator, a (tiny, untrained) ant controller as g: the pipeline runs in
     every built-in maze, writes a run folder and evaluates."""
-    from xmorph.goal_controller import ControllerConfig, train_controller
+    from xmorph.controller import ControllerConfig, train_controller
 
     ctl = ControllerConfig(morphology="ant", steps=256, steps_per_iteration=256, eval_every=10**6, hidden=(16,))
     train_controller(ctl, tmp_path / "ctl", progress=False)

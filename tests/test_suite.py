@@ -139,7 +139,7 @@ def test_a_bc_cell_is_the_same_whatever_torch_drew_before(tmp_path, random_flat_
     """Seeds fixed end to end: a BC cell's policy (initial weights included) depends on its seed only."""
     import torch
 
-    from xmorph.policy import load_policy_module
+    from xmorph.rl.policy import load_policy_module
     from xmorph.suite import _behavioural_cloning
 
     folder = random_flat_dataset("swimmer", steps=20)
@@ -184,7 +184,7 @@ def test_a_larger_budget_extends_finished_cells_and_other_settings_are_refused(t
     import torch
 
     from xmorph.errors import XmorphError
-    from xmorph.policy import load_policy_module
+    from xmorph.rl.policy import load_policy_module
     from xmorph.suite import run_cell
 
     demos = random_flat_dataset("swimmer", steps=20)

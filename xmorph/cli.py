@@ -15,6 +15,23 @@ from typing import Any
 
 import yaml
 
+import xmorph
+from xmorph.controller import (ControllerConfig, load_controller, path_following, reach_accuracy, ship,
+    train_controller)
+from xmorph.demos import collect_demonstrations, save_minari
+from xmorph.errors import XmorphError
+from xmorph.evaluate import evaluate_policy, plot_trajectories
+from xmorph.experts import make_expert
+from xmorph.experts.trained import evaluate_expert, load_expert_policy, train_expert
+from xmorph.maze import load_maze_dir
+from xmorph.morphology import load_morphology_dir
+from xmorph.registry import read_yaml
+from xmorph.rl.policy import load_policy
+from xmorph.rl.ppo import PPOConfig, config_from_dict
+from xmorph.runs import Run, default_run_name, latest_checkpoint
+from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
+from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
+
 RUNS_DIR = "runs"
 
 
@@ -194,7 +211,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from xmorph.errors import XmorphError
 
     try:
         _load_user_dirs(args)
@@ -208,9 +224,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _load_user_dirs(args: argparse.Namespace) -> None:
-    from xmorph.maze import load_maze_dir
-    from xmorph.morphology import load_morphology_dir
-
     for d in args.morphology_dir:
         load_morphology_dir(d)
     for d in args.maze_dir:
@@ -221,11 +234,6 @@ def _load_user_dirs(args: argparse.Namespace) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    import xmorph
-    from xmorph.errors import XmorphError
-    from xmorph.runs import default_run_name
-    from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
-
     if args.resume:
         metrics = train(SAILConfig(), args.resume, resume=True)
         print(f"run {args.resume}: {_final_line(metrics)}")
@@ -259,8 +267,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 def _train_missing_controller(args: argparse.Namespace) -> str:
     """Cross-morphology SAIL needs the imitator's goal-conditioned controller: train one when none is shipped
     (or resume the one a killed `xmorph train` left behind), and say so."""
-    from xmorph.goal_controller import ControllerConfig, train_controller
-    from xmorph.runs import latest_checkpoint
 
     run_dir = Path(args.runs_dir) / f"controller-{args.imitator}-s{args.seed}"
     resume = (run_dir / "config.yaml").is_file()
@@ -275,7 +281,6 @@ def _train_missing_controller(args: argparse.Namespace) -> str:
 
 def _shipped_controller(morphology: str) -> str | None:
     """The controller shipped beside a morphology's YAML, in <folder>/<name>/controller.pt, if any."""
-    import xmorph
 
     morph = xmorph.get_morphology(morphology)
     if morph.source.startswith("<"):
@@ -293,16 +298,11 @@ def _final_line(metrics: dict[str, Any]) -> str:
 def cmd_demos(args: argparse.Namespace) -> int:
     import numpy as np
 
-    import xmorph
-    from xmorph.demos import collect_demonstrations, save_minari
-    from xmorph.experts import make_expert
 
     if args.episodes < 1:
-        from xmorph.errors import XmorphError
 
         raise XmorphError("-n must be at least 1")
     if args.expert_policy:
-        from xmorph.experts.trained import load_expert_policy
 
         env = xmorph.make_task_env(args.expert)
         expert = load_expert_policy(args.expert_policy)
@@ -329,12 +329,6 @@ def cmd_demos(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    import xmorph
-    from xmorph.evaluate import evaluate_policy, plot_trajectories
-    from xmorph.errors import XmorphError
-    from xmorph.policy import load_policy
-    from xmorph.runs import Run, default_run_name
-
     if args.episodes < 1:
         raise XmorphError("--episodes must be at least 1")
     run_dir = Path(args.policy) if Path(args.policy).is_dir() else None
@@ -374,8 +368,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_suite(args: argparse.Namespace) -> int:
-    from xmorph.suite import run_mismatch_suite
-
     overrides = _key_values(args.set, "--set")
     table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
                                args.steps_per_iteration, args.num_demos, args.eval_episodes, args.address,
@@ -388,7 +380,6 @@ def cmd_suite(args: argparse.Namespace) -> int:
 def _key_values(items: list[str], flag: str) -> dict[str, Any]:
     """NAME=VALUE strings as a mapping, the values parsed as YAML (numbers, lists, booleans); a dotted NAME
     (``ppo.target_kl``) sets a field of a nested config."""
-    from xmorph.errors import XmorphError
 
     out: dict[str, Any] = {}
     for item in items:
@@ -410,8 +401,6 @@ def _config_with(cls: type, fields: dict[str, Any], overrides: dict[str, Any]) -
     fields); a name the config does not have is an error, not silently dropped."""
     import dataclasses
 
-    from xmorph.errors import XmorphError
-    from xmorph.sail.ppo import PPOConfig, config_from_dict
 
     known = {f.name for f in dataclasses.fields(cls)}
     for key, value in overrides.items():
@@ -431,9 +420,6 @@ def _yaml_value(text: str) -> Any:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from xmorph.registry import read_yaml
-    from xmorph.suite import run_cells, sweep_cells
-
     spec = read_yaml(Path(args.config))
     out = Path(args.out or Path(RUNS_DIR) / f"sweep-{Path(args.config).stem}")
     results = run_cells(sweep_cells(spec), out, address=args.address, num_cpus=args.num_cpus)
@@ -445,9 +431,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_expert(args: argparse.Namespace) -> int:
-    import xmorph
-    from xmorph.experts.trained import evaluate_expert, train_expert
-
     xmorph.get_morphology(args.morphology)
     if args.action == "train":
         info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
@@ -464,11 +447,6 @@ def cmd_expert(args: argparse.Namespace) -> int:
 def cmd_controller(args: argparse.Namespace) -> int:
     import dataclasses
 
-    import xmorph
-    from xmorph.errors import XmorphError
-    from xmorph.goal_controller import (ControllerConfig, load_controller, path_following, reach_accuracy, ship,
-                                        train_controller)
-    from xmorph.runs import Run, default_run_name, latest_checkpoint
 
     if args.action == "train":
         if args.resume:
@@ -524,7 +502,6 @@ def cmd_controller(args: argparse.Namespace) -> int:
 
 def _controller_config(args: argparse.Namespace):
     """The ControllerConfig an `xmorph controller train` command line asks for."""
-    from xmorph.goal_controller import ControllerConfig
 
     fields = {name: getattr(args, name) for name in _CONTROLLER_FLAGS}
     return _config_with(ControllerConfig, {**fields, "torch_threads": args.threads}, _key_values(args.set, "--set"))
@@ -539,7 +516,6 @@ def _controller_command(cfg) -> str:
     off its default that has one, ``--set`` for the rest (PPO settings included)."""
     import dataclasses
 
-    from xmorph.goal_controller import ControllerConfig
 
     default = ControllerConfig()
     cmd = f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} --seed {cfg.seed}"
@@ -558,8 +534,6 @@ def _controller_command(cfg) -> str:
 
 
 def cmd_morphologies(args: argparse.Namespace) -> int:
-    import xmorph
-
     if args.action == "list":
         for name in xmorph.list_morphologies():
             m = xmorph.get_morphology(name)
@@ -570,8 +544,6 @@ def cmd_morphologies(args: argparse.Namespace) -> int:
 
 
 def cmd_mazes(args: argparse.Namespace) -> int:
-    import xmorph
-
     if args.action == "list":
         for name in xmorph.list_mazes():
             z = xmorph.get_maze(name)

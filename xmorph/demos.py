@@ -21,9 +21,10 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from xmorph.errors import XmorphError
+from xmorph.goals import flatten_goal_obs
+from xmorph.maze_env import SUCCESS_RADIUS, MazeEnv
 from xmorph.morphology import get_morphology
-
-SUCCESS_RADIUS = 0.45
+from xmorph.registration import make_task_env
 
 
 @dataclass
@@ -64,8 +65,7 @@ class Trajectory:
         return body_states(self.observations, self.achieved_goals, self.goal_in_observation)
 
     def policy_inputs(self) -> np.ndarray:
-        """What a maze policy sees at each step (see `xmorph.policy.flatten_goal_obs`)."""
-        from xmorph.policy import flatten_goal_obs
+        """What a maze policy sees at each step (see `xmorph.rl.policy.flatten_goal_obs`)."""
 
         if self.desired_goals is None:
             return self.observations
@@ -259,7 +259,6 @@ def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: 
     if flat:
         return _load_flat_demos(dataset, folder, expert, min_length)
     morph = get_morphology(expert)
-    from xmorph.maze_env import MazeEnv
 
     probe = MazeEnv(morph.name, "umaze")
     obs_dim = probe.observation_space["observation"].shape[0]
@@ -309,9 +308,6 @@ def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: 
 
 
 def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> list[Trajectory]:
-    from xmorph.registration import make_task_env
-    from xmorph.tasks import task_state_dims
-
     probe = make_task_env(expert)
     obs_dim, act_dim = probe.observation_space.shape[0], probe.action_space.shape[0]
     probe.close()
@@ -323,7 +319,7 @@ def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> lis
         raise XmorphError(f"dataset {folder}: observation has {space.shape[0]} dims and action "
                           f"{dataset.action_space.shape[0]}, but expert {expert!r} observes {obs_dim} and acts "
                           f"with {act_dim} in its standard task")
-    state_dims = task_state_dims(expert, obs_dim)
+    state_dims = get_morphology(expert).state_dims(obs_dim)
     trajectories = []
     for ep in dataset.iterate_episodes():
         if len(ep.actions) < min_length - 1:

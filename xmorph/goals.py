@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 
 @dataclass(frozen=True)
@@ -32,3 +33,42 @@ class GoalProjection:
     @property
     def dim(self) -> int:
         return len(self.index)
+
+
+# Policy inputs: what a network sees of a goal-dict observation (a maze) or a flat one (a standard task).
+
+def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
+    """The network input for a maze: the body's observation, then position and goal in cell units.
+    Works on one observation or on stacked batches."""
+    return np.concatenate([obs["observation"], obs["achieved_goal"] / cell_size, obs["desired_goal"] / cell_size],
+                          axis=-1)
+
+
+def aim_through(relative, min_cells: float):
+    """Push subgoals closer than `min_cells` out to that distance, in the same direction (torch or numpy).
+
+    The controller was trained on subgoals at least half a cell away and counts one as reached within 0.15 cells,
+    so it slows down short of a subgoal that is closer than that: the ant hovered 0.1 to 0.4 cells from the maze
+    goal instead of passing within the 0.45 m (0.11 cells) that counts as success. Aiming at a point beyond a
+    close subgoal makes it walk through it instead. 0 leaves subgoals as they are."""
+    if not min_cells:
+        return relative
+    if isinstance(relative, torch.Tensor):
+        distance = relative.norm(dim=-1, keepdim=True).clamp_min(1e-6)
+        return relative * torch.clamp(min_cells / distance, min=1.0)
+    distance = np.maximum(np.linalg.norm(relative, axis=-1, keepdims=True), 1e-6)
+    return relative * np.maximum(min_cells / distance, 1.0)
+
+
+def relative_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
+    """The input of a maze-independent controller: the body's observation, then the goal relative to the
+    body in cell units (no absolute position, so what it learns in one place holds everywhere)."""
+    return np.concatenate([obs["observation"], (obs["desired_goal"] - obs["achieved_goal"]) / cell_size], axis=-1)
+
+
+def flat_obs(obs: np.ndarray, cell_size: float) -> np.ndarray:
+    """The input for a task with flat observations (a standard Gymnasium task): the observation itself."""
+    return np.asarray(obs, dtype=np.float64)
+
+
+GOAL_INPUTS = {"absolute": flatten_goal_obs, "relative": relative_goal_obs, "flat": flat_obs}

@@ -105,6 +105,10 @@ class Maze:
     def time_limit(self, morphology: str) -> int:
         return int(self.max_episode_steps.get(morphology, self.max_episode_steps["default"]))
 
+    def cell_size_for(self, morphology) -> float:
+        """The side of this maze's cells, in metres, for a `Morphology`: the maze's override, else the body's own."""
+        return float(self.cell_size.get(morphology.name, morphology.maze_cell_size))
+
     def summary(self) -> dict[str, Any]:
         return {
             "name": self.name,
@@ -141,11 +145,7 @@ def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = No
         if spec is None:
             spec = fields
         maze = spec if isinstance(spec, Maze) else maze_from_dict(dict(spec), source="<python>")
-    REGISTRY.add(maze)
-    from xmorph import registration
-
-    registration.register_maze_envs(mazes=[maze.name])
-    return maze
+    return REGISTRY.add(maze)
 
 
 def get_maze(name: str | Maze) -> Maze:

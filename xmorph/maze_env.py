@@ -53,8 +53,7 @@ class MazeEnv(maze_v4.MazeEnv):
         self.success_radius = success_radius
         self.morphology = get_morphology(morphology)
         self.maze_spec = get_maze(maze)
-        scaling = float(cell_size or self.maze_spec.cell_size.get(self.morphology.name,
-                                                                  self.morphology.maze_cell_size))
+        scaling = float(cell_size or self.maze_spec.cell_size_for(self.morphology))
         with tempfile.TemporaryDirectory(prefix=f"xmorph-{self.morphology.name}-") as tmp:
             body_xml = self.morphology.write_xml(tmp, "body.xml")
             super().__init__(

@@ -162,6 +162,15 @@ class Morphology:
                                                        f"the spec says {self.frame_skip}")
         return env
 
+    def state_dims(self, obs_dim: int) -> int:
+        """How many leading entries of its standard task's `obs_dim`-entry observation are the body's state
+        (`task_state_dims`, default all of them)."""
+        dims = self.task_state_dims or obs_dim
+        if dims > obs_dim:
+            raise XmorphError(f"morphology {self.name!r}: task_state_dims {dims} is more than the {obs_dim} "
+                              f"entries its task {self.task} observes")
+        return dims
+
     def summary(self) -> dict[str, Any]:
         """A plain-data description for `xmorph morphologies show`."""
         model = self.compile()
@@ -210,9 +219,7 @@ def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike
     elif fields:
         raise TypeError("pass either a spec or keyword fields, not both")
     morph = spec if isinstance(spec, Morphology) else morphology_from_dict(dict(spec), source="<python>")
-    REGISTRY.add(morph)
-    _on_register(morph.name)
-    return morph
+    return REGISTRY.add(morph)
 
 
 def get_morphology(name: str | Morphology) -> Morphology:
@@ -245,12 +252,6 @@ def load_morphology_dir(directory: str | os.PathLike) -> list[Morphology]:
 
 def _register_yaml(path: Path) -> Morphology:
     return register_morphology(morphology_from_dict(read_yaml(path), source=str(path)))
-
-
-def _on_register(name: str) -> None:
-    from xmorph import registration  # late import: registration imports this module
-
-    registration.register_maze_envs(morphologies=[name])
 
 
 # --------------------------------------------------------------------------------------------------------------

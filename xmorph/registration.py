@@ -12,6 +12,10 @@ from pathlib import Path
 
 import gymnasium as gym
 
+from xmorph.errors import XmorphError
+from xmorph.maze import REGISTRY as MAZES, get_maze, list_mazes
+from xmorph.morphology import REGISTRY as MORPHOLOGIES, get_morphology, list_morphologies
+
 ENTRY_POINT = "xmorph.maze_env:MazeEnv"
 
 
@@ -20,15 +24,10 @@ def title(name: str) -> str:
 
 
 def env_id(morphology: str, maze: str) -> str:
-    from xmorph.maze import get_maze
-
     return f"xmorph/{title(morphology)}Maze-{get_maze(maze).title}-v0"
 
 
 def register_maze_envs(morphologies: Iterable[str] | None = None, mazes: Iterable[str] | None = None) -> None:
-    from xmorph.maze import get_maze, list_mazes
-    from xmorph.morphology import list_morphologies
-
     for morph in morphologies if morphologies is not None else list_morphologies():
         for maze_name in mazes if mazes is not None else list_mazes():
             maze = get_maze(maze_name)
@@ -49,8 +48,6 @@ def make_task_env(morphology: str, task: str | None = None, **kwargs) -> gym.Env
 
     The compiled XML lives in a cache folder named by its content (`body_xml`), not in a temporary one, so
     that the env's spec can be made again later (Minari does, when it writes a dataset)."""
-    from xmorph.errors import XmorphError
-    from xmorph.morphology import get_morphology
 
     morph = get_morphology(morphology)
     task = task or morph.task
@@ -66,7 +63,6 @@ def body_xml(morphology: str) -> Path:
     import shutil
     import tempfile
 
-    from xmorph.morphology import get_morphology
 
     morph = get_morphology(morphology)
     root = Path(os.environ.get("XMORPH_CACHE", Path.home() / ".cache" / "xmorph")) / "bodies"
@@ -81,3 +77,8 @@ def body_xml(morphology: str) -> Path:
             except FileExistsError:  # another process wrote the same body meanwhile
                 pass
     return folder / xml.name
+
+
+# A body or maze registered later gets its ids at once.
+MORPHOLOGIES.listeners.append(lambda name: register_maze_envs(morphologies=[name]))
+MAZES.listeners.append(lambda name: register_maze_envs(mazes=[name]))

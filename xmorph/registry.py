@@ -20,6 +20,8 @@ class SpecRegistry(Generic[T]):
         self.kind, self.builtin_dir, self.env_var = kind, builtin_dir, env_var
         self._load_dir = load_dir
         self.specs: dict[str, T] = {}
+        self.listeners: list[Callable[[str], None]] = []
+        """Called with a spec's name once it is registered (`xmorph.registration` adds the Gymnasium ids)."""
         self._loaded: set[Path] = set()
         self._loading = False
 
@@ -54,6 +56,8 @@ class SpecRegistry(Generic[T]):
 
     def add(self, spec: T) -> T:
         self.specs[spec.name] = spec  # type: ignore[attr-defined]
+        for listener in self.listeners:
+            listener(spec.name)  # type: ignore[attr-defined]
         return spec
 
     def get(self, name: str) -> T:

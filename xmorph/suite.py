@@ -28,8 +28,19 @@ from typing import Any
 import numpy as np
 import yaml
 
+from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+from xmorph.baselines.bc import BCConfig, behavioural_cloning
+from xmorph.demos import collect_demonstrations, save_minari
 from xmorph.errors import XmorphError
+from xmorph.experts.trained import load_expert_policy
+from xmorph.maze import PATH_ENV_VAR as MAZE_PATH, REGISTRY as MAZES
+from xmorph.morphology import PATH_ENV_VAR as MORPHOLOGY_PATH, REGISTRY, REGISTRY as MORPHOLOGIES, get_morphology
+from xmorph.registration import make_task_env
+from xmorph.rl.policy import load_policy, save_policy
+from xmorph.rl.ppo import ActorCritic, PPOConfig
 from xmorph.runs import atomic_write_text
+from xmorph.sail.trainer import SAILConfig, train
+from xmorph.tasks import expert_demonstrations, make_task
 
 MISMATCH = {"disabled_ant": "ant", "heavy_ant": "ant", "light_ant": "ant",
             "disabled_swimmer": "swimmer", "heavy_swimmer": "swimmer", "light_swimmer": "swimmer"}
@@ -47,7 +58,6 @@ def expert_body(imitator: str) -> str:
     of the imitator's `base` chain (a registered morphology built on ant, swimmer, ...)."""
     if imitator in MISMATCH:
         return MISMATCH[imitator]
-    from xmorph.morphology import get_morphology
 
     body = get_morphology(imitator)
     while body.base:
@@ -83,7 +93,6 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     if done.is_file():
         return json.loads(done.read_text())
     if cell.method == "sail":
-        from xmorph.sail.trainer import SAILConfig, train
 
         cfg = SAILConfig.from_dict({**cell.config, "torch_threads": 1})
         train(cfg, run_dir, resume=resume, progress=False)
@@ -92,12 +101,10 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
         policy, task_args = _behavioural_cloning(cell.config, run_dir), (cell.config["imitator"],
                                                                          cell.config.get("maze"))
     else:
-        from xmorph.baselines.adversarial import train_adversarial
 
         cfg = _adversarial_config(cell)
         train_adversarial(cfg, run_dir, resume=resume, progress=False)
         policy, task_args = _final_policy(run_dir), (cfg.imitator, cfg.maze)
-    from xmorph.tasks import make_task
 
     task = make_task(*task_args)
     try:
@@ -113,7 +120,6 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
 def _resolved_config(cell: Cell) -> dict[str, Any]:
     """The cell's config with every default filled in, as its run folder's config.yaml holds it."""
     if cell.method == "sail":
-        from xmorph.sail.trainer import SAILConfig
 
         return SAILConfig.from_dict(cell.config).resolved().to_dict()
     if cell.method == "bc":
@@ -123,7 +129,6 @@ def _resolved_config(cell: Cell) -> dict[str, Any]:
 
 def _adversarial_config(cell: Cell):
     """The `AdversarialConfig` of a GAIL, BC-initialised GAIL or AIRL cell."""
-    from xmorph.baselines.adversarial import AdversarialConfig
 
     method, bc_init = {"gail": ("gail", False), "bc_gail": ("gail", True), "airl": ("airl", False)}[cell.method]
     return AdversarialConfig.from_dict({**cell.config, "method": method, "bc_init": bc_init, "torch_threads": 1})
@@ -157,7 +162,6 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
         if key in skip or key not in saved or (cell.method == "bc" and key not in BC_FIELDS):
             continue
         if key == "ppo":  # a PPO field the folder lacks (added since) ran at its default, as old versions did
-            from xmorph.sail.ppo import PPOConfig
 
             ran = {**asdict(PPOConfig()), **saved["ppo"]}
             differ += [f"ppo.{k}" for k in value if k in ran and value[k] != ran[k]]
@@ -190,18 +194,12 @@ def _lookup(config: dict[str, Any], dotted: str) -> Any:
 
 
 def _final_policy(run_dir: Path):
-    from xmorph.policy import load_policy
-
     return load_policy(run_dir)
 
 
 def _behavioural_cloning(config: dict[str, Any], run_dir: Path):
     import torch
 
-    from xmorph.baselines.bc import BCConfig, behavioural_cloning
-    from xmorph.policy import save_policy
-    from xmorph.sail.ppo import ActorCritic
-    from xmorph.tasks import expert_demonstrations, make_task
 
     task = make_task(config["imitator"], config.get("maze"))
     demos = expert_demonstrations(config["expert"], config["imitator"], config.get("maze"), config.get("demos"),
@@ -220,10 +218,6 @@ def _user_spec_paths() -> dict[str, str]:
     variables), as the environment variables a Ray worker reads them from, so the cells see the same bodies and
     mazes. On a cluster the folders must exist at the same paths on every node. Bodies registered by a Python
     call live in this process only; put them in a YAML folder to run them as cells."""
-    from xmorph.maze import PATH_ENV_VAR as MAZE_PATH
-    from xmorph.maze import REGISTRY as MAZES
-    from xmorph.morphology import PATH_ENV_VAR as MORPHOLOGY_PATH
-    from xmorph.morphology import REGISTRY as MORPHOLOGIES
 
     paths = {}
     for registry, var in ((MORPHOLOGIES, MORPHOLOGY_PATH), (MAZES, MAZE_PATH)):
@@ -235,7 +229,6 @@ def _user_spec_paths() -> dict[str, str]:
 
 def _refuse_bodies_workers_cannot_see(cells: list[Cell]) -> None:
     """A body registered by a Python call lives in this process only: a cell on a Ray worker would not find it."""
-    from xmorph.morphology import REGISTRY
 
     REGISTRY.ensure_loaded()
     for cell in cells:
@@ -360,8 +353,6 @@ def expert_as_is(expert_zip: str | Path, imitator: str, episodes: int, cache: Pa
     """The mean return of the expert's own policy on the imitator's body (no imitation), cached in `cache`."""
     if cache.is_file():
         return json.loads(cache.read_text())["mean_return"]
-    from xmorph.experts.trained import load_expert_policy
-    from xmorph.tasks import make_task
 
     task = make_task(imitator, None)
     try:
@@ -380,9 +371,6 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
                        num_cpus: int | None = None) -> dict[str, Any]:
     """Record each expert's demonstrations once, run every cell on Ray, run each expert unchanged on each of its
     imitators' bodies (the 'expert as is' column), write mismatch.md and mismatch.json."""
-    from xmorph.demos import collect_demonstrations, save_minari
-    from xmorph.experts.trained import load_expert_policy
-    from xmorph.registration import make_task_env
 
     out = Path(out)
     imitators = imitators or list(MISMATCH)

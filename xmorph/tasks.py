@@ -18,9 +18,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from xmorph.demos import body_states
+from xmorph.demos import body_states, collect_demonstrations, load_demos
 from xmorph.errors import XmorphError
-from xmorph.policy import flatten_goal_obs
+from xmorph.evaluate import evaluate_policy
+from xmorph.experts import make_expert
+from xmorph.goals import flatten_goal_obs
+from xmorph.maze import get_maze
+from xmorph.maze_env import SUCCESS_RADIUS
+from xmorph.morphology import get_morphology
+from xmorph.registration import make_maze_env, make_task_env
 
 
 class MazeTask:
@@ -28,8 +34,6 @@ class MazeTask:
     goal_input = "absolute"
 
     def __init__(self, body: str, maze: str):
-        from xmorph.registration import make_maze_env
-
         self.body, self.maze = body, maze
         self.env = make_maze_env(body, maze)
         self.eval_env = make_maze_env(body, maze)
@@ -58,8 +62,6 @@ class MazeTask:
         return inputs[:, -2:]
 
     def evaluate(self, policy: Callable, episodes: int) -> dict[str, Any]:
-        from xmorph.evaluate import evaluate_policy
-
         result = evaluate_policy(policy, self.eval_env, episodes=episodes, progress=False, keep_trajectories=False)
         return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
                 "mean_return": result.mean_return, "flip_rate": result.flip_rate}
@@ -72,7 +74,6 @@ class MazeTask:
 def upside_down_test(env: gym.Env, body: str) -> Callable[[], bool] | None:
     """``upside_down()`` for `env`'s simulation of the morphology `body`, or None when it names no `upright`
     body (`Morphology.upside_down_test`, MazeEnv's flip test)."""
-    from xmorph.morphology import get_morphology
 
     return get_morphology(body).upside_down_test(env.unwrapped.model, env.unwrapped.data)
 
@@ -106,8 +107,6 @@ class GymTask:
     goal_in_obs = True
 
     def __init__(self, body: str, task: str | None = None, end_on_flip: bool = False):
-        from xmorph.registration import make_task_env
-
         self.body = body
         self.env = make_task_env(body, task)
         if end_on_flip:  # the training env only: the score is the standard task's
@@ -118,7 +117,7 @@ class GymTask:
         self.time_limit = self.env.spec.max_episode_steps
         self.obs_dim = self.env.observation_space.shape[0]
         self.act_dim = self.env.action_space.shape[0]
-        self.state_dim = task_state_dims(body, self.obs_dim) if task is None else self.obs_dim
+        self.state_dim = get_morphology(body).state_dims(self.obs_dim) if task is None else self.obs_dim
 
     def inputs(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(obs, dtype=np.float64)
@@ -162,19 +161,6 @@ class GymTask:
         self.eval_env.close()
 
 
-def task_state_dims(body: str, obs_dim: int) -> int:
-    """How many leading entries of the body's standard-task observation are its state (`Morphology.task_state_dims`,
-    default all `obs_dim`)."""
-    from xmorph.morphology import get_morphology
-
-    morph = get_morphology(body)
-    dims = morph.task_state_dims or obs_dim
-    if dims > obs_dim:
-        raise XmorphError(f"morphology {morph.name!r}: task_state_dims {dims} is more than the {obs_dim} entries "
-                          f"its task {morph.task} observes")
-    return dims
-
-
 def make_task(body: str, maze: str | None, end_on_flip: bool = False) -> MazeTask | GymTask:
     """A maze task when a maze is named, else the body's standard Gymnasium task; `end_on_flip` ends a
     standard task's training episodes at a flip (`EndOnFlip`; a maze ends them there already)."""
@@ -187,10 +173,6 @@ def expert_demonstrations(expert: str, imitator: str, maze: str | None, demos: s
     in the maze. Another body's generated demonstrations end where the imitator's task would: within the
     imitator's success radius measured in goal-space cells (the point's 0.45 m is 0.45 cells, the ant's 0.45 m
     0.11 cells)."""
-    from xmorph.demos import collect_demonstrations, load_demos
-    from xmorph.experts import make_expert
-    from xmorph.maze_env import SUCCESS_RADIUS
-    from xmorph.registration import make_maze_env
 
     if demos:
         return load_demos(demos, expert=expert, flat=not maze)
@@ -198,18 +180,10 @@ def expert_demonstrations(expert: str, imitator: str, maze: str | None, demos: s
         raise XmorphError("a Gymnasium task needs demonstrations: pass a Minari dataset")
     radius = SUCCESS_RADIUS
     if expert != imitator:
-        radius *= _cell_size(expert, maze) / _cell_size(imitator, maze)
+        radius *= (get_maze(maze).cell_size_for(get_morphology(expert))
+                   / get_maze(maze).cell_size_for(get_morphology(imitator)))
     env = make_maze_env(expert, maze, success_radius=radius)
     trajectories = collect_demonstrations(env, make_expert(expert, env, noise=noise, seed=seed), num_demos,
                                           seed=seed, progress=False)
     env.close()
     return trajectories
-
-
-def _cell_size(body: str, maze: str) -> float:
-    from xmorph.registration import make_maze_env
-
-    env = make_maze_env(body, maze)
-    cell = env.unwrapped.cell_size
-    env.close()
-    return cell

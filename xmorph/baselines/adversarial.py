@@ -30,12 +30,12 @@ from tqdm.auto import tqdm
 
 from xmorph.baselines.bc import BCConfig, behavioural_cloning
 from xmorph.errors import XmorphError
-from xmorph.policy import policy_entry
+from xmorph.rl.policy import policy_entry
 from xmorph.runs import Run, Stateful
-from xmorph.sail.nets import Normalizer, as_tensor, mlp
-from xmorph.sail.ppo import (ActorCritic, PolicyAverage, PPOConfig, RunConfig, gaussian_log_prob, ppo_update,
+from xmorph.rl.nets import Normalizer, as_tensor, mlp
+from xmorph.rl.ppo import (ActorCritic, PolicyAverage, PPOConfig, RunConfig, gaussian_log_prob, ppo_update,
                              progress_remaining)
-from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
+from xmorph.rl.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.tasks import expert_demonstrations, make_task
 
 METHODS = ("gail", "airl")

@@ -16,8 +16,8 @@ import torch
 
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
-from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic
+from xmorph.rl.nets import as_tensor
+from xmorph.rl.ppo import ActorCritic
 
 
 @dataclass

@@ -15,11 +15,11 @@ import numpy as np
 import torch
 
 from xmorph.evaluate import evaluate_policy
-from xmorph.policy import flatten_goal_obs
+from xmorph.goals import flatten_goal_obs
 from xmorph.registration import make_maze_env
-from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
+from xmorph.rl.env_reward import fit_inputs_on_random_policy, train_on_env_reward
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
+from xmorph.rl.ppo import ActorCritic, PPOConfig, RunConfig
 
 
 @dataclass

@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 
 from xmorph.errors import XmorphError
+from xmorph.registration import make_task_env
+from xmorph.tasks import GymTask
 
 ALGORITHMS = ("sac", "ppo")
 OBS_NORMALIZATION = "obs_normalization.npz"
@@ -53,7 +55,6 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     refills its empty replay buffer for its usual `learning_starts` steps before it updates again."""
     import torch
 
-    from xmorph.registration import make_task_env
 
     if threads:
         torch.set_num_threads(threads)
@@ -247,8 +248,6 @@ def evaluate_expert(path: str | Path, body: str, episodes: int = 20, seed: int =
 
 
 def _evaluate(policy, body: str, episodes: int, seed: int = 10_000) -> dict[str, float]:
-    from xmorph.tasks import GymTask
-
     task = GymTask(body)
     try:
         return task.evaluate(policy, episodes, seed=seed)

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from xmorph.sail.nets import Normalizer, as_tensor, mlp
+from xmorph.rl.nets import Normalizer, as_tensor, mlp
 
 
 class WassersteinCritic(nn.Module):

@@ -19,8 +19,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from xmorph.policy import aim_through
-from xmorph.sail.nets import Normalizer, as_tensor
+from xmorph.goals import aim_through
+from xmorph.rl.nets import Normalizer, as_tensor
 from xmorph.sail.spaces import StateSpace
 
 
@@ -127,10 +127,10 @@ class InverseDynamics(_LearnsFromReplay):
 
 
 class GoalControllerInverse(_LearnsFromReplay):
-    """A body's goal-conditioned controller (`xmorph.goal_controller`) as the inverse model g_m(s, subgoal).
+    """A body's goal-conditioned controller (`xmorph.controller`) as the inverse model g_m(s, subgoal).
 
     The target is a goal-space subgoal (cells); the controller sees the body's observation and the subgoal
-    relative to the body, pushed out to `min_subgoal_cells` when closer (`xmorph.policy.aim_through`). It is
+    relative to the body, pushed out to `min_subgoal_cells` when closer (`xmorph.goals.aim_through`). It is
     fine-tuned online like the plain inverse model, by hindsight: the position the body actually reached k steps
     later is the subgoal its action was good for.
     """

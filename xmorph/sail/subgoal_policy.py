@@ -4,7 +4,7 @@
 
 with o the body's observation, p its goal-space position, f the (frozen) state predictor trained on the expert's
 goal-space trajectories, c_theta a trainable copy of the body's goal-conditioned controller and `aim` pushing
-subgoals closer than `min_subgoal_cells` out to that distance (`xmorph.policy.aim_through`). At the start
+subgoals closer than `min_subgoal_cells` out to that distance (`xmorph.goals.aim_through`). At the start
 c_theta is the controller, so the policy *is* the action prior N(g(s, f(s)), sigma^2): the paper's pre-training
 of the policy onto the prior (Section 4.5) holds exactly instead of approximately, on every state rather than
 on the states that pre-training happened to visit. PPO with the KL prior then adapts the controller's gait to
@@ -24,8 +24,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from xmorph.policy import GaussianMLPPolicy, aim_through, flatten_goal_obs
-from xmorph.sail.nets import Normalizer
+from xmorph.rl.policy import GaussianMLPPolicy
+from xmorph.goals import aim_through, flatten_goal_obs
+from xmorph.rl.nets import Normalizer
 from xmorph.sail.vae import StatePredictor
 
 

@@ -27,16 +27,17 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from xmorph.baselines.bc import BCConfig, behavioural_cloning
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
-from xmorph.policy import policy_entry, save_policy
+from xmorph.rl.policy import load_policy_module, policy_entry, save_policy
 from xmorph.runs import Run, Stateful
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transitions
-from xmorph.sail.nets import as_tensor
-from xmorph.sail.ppo import ActorCritic, PolicyAverage, PPOConfig, RunConfig, ppo_update, progress_remaining
+from xmorph.rl.nets import as_tensor
+from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig, RunConfig, ppo_update, progress_remaining
 from xmorph.sail.prior import ActionPrior
-from xmorph.sail.rollout import Rollout, absorb_failures, collect, ppo_batch
+from xmorph.rl.rollout import Rollout, absorb_failures, collect, ppo_batch
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
@@ -93,7 +94,7 @@ class SAILConfig(RunConfig):
     min_subgoal_cells: float = 0.0
     """Across bodies: subgoals closer than this (cells) are pushed out to it along their direction before the
     controller sees them, so the body walks through a close subgoal (the maze goal at the end) instead of slowing
-    down short of it (`xmorph.policy.aim_through`). 0 hands the controller f's subgoals as they are."""
+    down short of it (`xmorph.rl.policy.aim_through`). 0 hands the controller f's subgoals as they are."""
     final_approach_cells: float = 0.0
     """Within this many cells of the goal, the subgoal is the goal itself rather than f's proposal (goal space and
     a goal-conditioned f only; see `xmorph.sail.vae`). 0 always follows f."""
@@ -306,9 +307,7 @@ class SAILTrainer:
                                         context_dim=2 if cfg.goal_conditioned else 0,
                                         final_approach_cells=cfg.final_approach_cells)
         if cfg.controller:
-            from xmorph.goal_controller import load_controller
-
-            self.inverse = GoalControllerInverse(load_controller(cfg.controller), self.state_dim, self.act_dim,
+            self.inverse = GoalControllerInverse(load_policy_module(cfg.controller), self.state_dim, self.act_dim,
                                                  self.cell_size, self.goal_in_obs, capacity=cfg.inverse_capacity,
                                                  min_subgoal_cells=cfg.min_subgoal_cells)
         else:
@@ -437,8 +436,6 @@ class SAILTrainer:
 
     def _behavioural_cloning_policy(self):
         """The mean of a BC policy on the demonstrations (`explore='bc'`), as ``policy(obs) -> action``."""
-        from xmorph.baselines.bc import BCConfig, behavioural_cloning
-
         bc = ActorCritic(self.obs_dim, self.act_dim, hidden=self.cfg.hidden, cell_size=self.cell_size,
                          goal_input=self.task.goal_input)
         behavioural_cloning(self.demos, bc, BCConfig(seed=self.cfg.seed))

@@ -28,7 +28,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from xmorph.sail.nets import Normalizer, as_tensor, minibatches, mlp, numpy_mlp, numpy_normalizer
+from xmorph.rl.nets import Normalizer, as_tensor, minibatches, mlp, numpy_mlp, numpy_normalizer
 
 
 def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -1,6 +1,6 @@
 """Plain PPO on an environment's own reward, as a resumable run (no demonstrations, no prior).
 
-The loop behind a body's goal-conditioned controller (`xmorph.goal_controller`) and the dense-reward baseline
+The loop behind a body's goal-conditioned controller (`xmorph.controller`) and the dense-reward baseline
 (`xmorph.baselines.dense_ppo`): both are xmorph's PPO on a reward the env computes, differing only in the env,
 the policy's inputs, how the first policy is made and what an evaluation measures. Each iteration draws its
 randomness from (seed, iteration) alone and the run checkpoints every `checkpoint_every` iterations, so a killed
@@ -18,10 +18,10 @@ import torch
 from tqdm.auto import tqdm
 
 from xmorph.errors import XmorphError
-from xmorph.policy import policy_entry
+from xmorph.rl.policy import policy_entry
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, ppo_update, progress_remaining
-from xmorph.sail.rollout import Rollout, collect, ppo_batch
+from xmorph.rl.ppo import ActorCritic, PPOConfig, ppo_update, progress_remaining
+from xmorph.rl.rollout import Rollout, collect, ppo_batch
 
 
 class EnvRewardConfig(Protocol):

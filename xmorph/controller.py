@@ -31,11 +31,12 @@ import numpy as np
 import torch
 
 from xmorph.errors import XmorphError
-from xmorph.policy import GaussianMLPPolicy, load_policy_module, relative_goal_obs, save_policy
+from xmorph.rl.policy import GaussianMLPPolicy, load_policy_module, save_policy
+from xmorph.goals import relative_goal_obs
 from xmorph.registration import make_maze_env
-from xmorph.rl import fit_inputs_on_random_policy, train_on_env_reward
+from xmorph.rl.env_reward import fit_inputs_on_random_policy, train_on_env_reward
 from xmorph.runs import Run
-from xmorph.sail.ppo import ActorCritic, PPOConfig, RunConfig
+from xmorph.rl.ppo import ActorCritic, PPOConfig, RunConfig
 
 
 class SubgoalTask(gym.Wrapper):

@@ -19,7 +19,11 @@ import torch
 from torch import nn
 
 from xmorph.errors import XmorphError
+from xmorph.experts import make_expert
+from xmorph.goals import GOAL_INPUTS
 from xmorph.morphology import import_object
+from xmorph.rl.nets import Normalizer, mlp, numpy_mlp, numpy_normalizer
+from xmorph.runs import latest_checkpoint
 
 
 class Policy(Protocol):
@@ -37,43 +41,6 @@ class RandomPolicy:
         return self.rng.uniform(self.space.low, self.space.high).astype(np.float64)
 
 
-def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
-    """The network input for a maze: the body's observation, then position and goal in cell units.
-    Works on one observation or on stacked batches."""
-    return np.concatenate([obs["observation"], obs["achieved_goal"] / cell_size, obs["desired_goal"] / cell_size],
-                          axis=-1)
-
-
-def aim_through(relative, min_cells: float):
-    """Push subgoals closer than `min_cells` out to that distance, in the same direction (torch or numpy).
-
-    The controller was trained on subgoals at least half a cell away and counts one as reached within 0.15 cells,
-    so it slows down short of a subgoal that is closer than that: the ant hovered 0.1 to 0.4 cells from the maze
-    goal instead of passing within the 0.45 m (0.11 cells) that counts as success. Aiming at a point beyond a
-    close subgoal makes it walk through it instead. 0 leaves subgoals as they are."""
-    if not min_cells:
-        return relative
-    if isinstance(relative, torch.Tensor):
-        distance = relative.norm(dim=-1, keepdim=True).clamp_min(1e-6)
-        return relative * torch.clamp(min_cells / distance, min=1.0)
-    distance = np.maximum(np.linalg.norm(relative, axis=-1, keepdims=True), 1e-6)
-    return relative * np.maximum(min_cells / distance, 1.0)
-
-
-def relative_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray:
-    """The input of a maze-independent controller: the body's observation, then the goal relative to the
-    body in cell units (no absolute position, so what it learns in one place holds everywhere)."""
-    return np.concatenate([obs["observation"], (obs["desired_goal"] - obs["achieved_goal"]) / cell_size], axis=-1)
-
-
-def flat_obs(obs: np.ndarray, cell_size: float) -> np.ndarray:
-    """The input for a task with flat observations (a standard Gymnasium task): the observation itself."""
-    return np.asarray(obs, dtype=np.float64)
-
-
-GOAL_INPUTS = {"absolute": flatten_goal_obs, "relative": relative_goal_obs, "flat": flat_obs}
-
-
 class GaussianMLPPolicy(nn.Module):
     """A diagonal-Gaussian MLP policy on flattened maze observations; `act` picks the mean action.
 
@@ -87,8 +54,6 @@ class GaussianMLPPolicy(nn.Module):
                  init_log_std: float = -0.5, activation: str = "tanh", goal_input: str = "absolute",
                  action_gain: float = 1.0):
         super().__init__()
-        from xmorph.sail.nets import Normalizer, mlp
-
         self.kwargs = {"obs_dim": obs_dim, "act_dim": act_dim, "hidden": tuple(hidden), "cell_size": cell_size,
                        "init_log_std": init_log_std, "activation": activation, "goal_input": goal_input,
                        "action_gain": action_gain}
@@ -117,7 +82,6 @@ class GaussianMLPPolicy(nn.Module):
     def numpy_mean(self) -> Callable[[np.ndarray], np.ndarray]:
         """A frozen numpy copy of the mean network, for per-step acting (a third of torch's batch-1 cost), with
         the input normaliser and the action gain folded into its first and last layers."""
-        from xmorph.sail.nets import numpy_mlp, numpy_normalizer
 
         gain = np.full(self.kwargs["act_dim"], float(self.action_gain))
         return numpy_mlp(self.mean, inputs=numpy_normalizer(self.normalizer), output=(gain, np.zeros_like(gain)))
@@ -163,7 +127,6 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
     if text.startswith("expert:"):
         if env is None:
             raise XmorphError("an expert policy needs the env it acts in")
-        from xmorph.experts import make_expert
 
         return make_expert(text.split(":", 1)[1], env, seed=seed)
     if text == "random":
@@ -172,7 +135,6 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
         return RandomPolicy(env.action_space, seed=seed)
     path = Path(text)
     if path.is_dir():
-        from xmorph.runs import latest_checkpoint
 
         ckpt = latest_checkpoint(path)
         if ckpt is None:

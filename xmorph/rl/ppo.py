@@ -18,8 +18,8 @@ import torch
 from torch import nn
 
 from xmorph.errors import XmorphError
-from xmorph.policy import GaussianMLPPolicy
-from xmorph.sail.nets import mlp
+from xmorph.rl.policy import GaussianMLPPolicy
+from xmorph.rl.nets import mlp
 
 
 def gaussian_kl(mean_p: torch.Tensor, std_p: torch.Tensor, mean_q: torch.Tensor, std_q: torch.Tensor) -> torch.Tensor:

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from xmorph.policy import GaussianMLPPolicy
-from xmorph.sail.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob
+from xmorph.rl.policy import GaussianMLPPolicy
+from xmorph.rl.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob
 
 
 @dataclass
