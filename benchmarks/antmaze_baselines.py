@@ -23,12 +23,12 @@ import torch
 
 import xmorph
 from benchmarks.common import record_start, write_result
-from xmorph.cli import _shipped_controller
+from xmorph.baselines.dense_ppo import PPO
+from xmorph.controller import shipped_controller
 from xmorph.evaluate import evaluate_policy
-from xmorph.controller import load_controller
-from xmorph.rl.policy import policy_from_entry
+from xmorph.rl.policy import load_policy_module, policy_from_entry
 from xmorph.runs import Run
-from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
+from xmorph.sail.algorithm import SAIL
 
 
 def main() -> None:
@@ -43,25 +43,26 @@ def main() -> None:
         torch.set_num_threads(args.threads)
     record_start()
     env = xmorph.make_maze_env("ant", "umaze")
-    controller = _shipped_controller("ant")
+    controller = str(shipped_controller("ant"))
     start = time.perf_counter()
     extra: dict = {}
     if args.baseline == "straight":
-        policy, name, train_steps = load_controller(controller).frozen_act(), "antmaze_baseline_straight", 0
+        policy, name, train_steps = load_policy_module(controller).frozen_act(), "antmaze_baseline_straight", 0
     elif args.baseline == "subgoals":
-        cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", seed=args.seed, controller=controller,
-                         **CROSS_BODY_SUBGOALS)
+        trainer = SAIL(expert="point", imitator="ant", maze="umaze", seed=args.seed)  # the cross_body preset
         with tempfile.TemporaryDirectory() as tmp:
-            trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
+            trainer.build(Path(tmp) / "run")
             trainer.pretrain_state_predictor()
         policy, name, train_steps = trainer.prior_policy(), f"antmaze_baseline_subgoals_s{args.seed}", 0
-        extra["lookahead"] = trainer.cfg.lookahead
+        extra["lookahead"] = trainer.config.lookahead
     else:
-        from xmorph.baselines.dense_ppo import DensePPOConfig, train_dense_ppo
-
         run_dir = Path("runs") / f"ppo-dense-ant-umaze-s{args.seed}"
-        cfg = DensePPOConfig(steps=args.steps, seed=args.seed, torch_threads=args.threads)
-        train_dense_ppo(cfg, run_dir, resume=(run_dir / "config.yaml").is_file())
+        model = PPO(seed=args.seed, torch_threads=args.threads)
+        if (run_dir / "config.yaml").is_file():
+            model.learn(run_dir=run_dir, resume=True)
+        else:
+            model.learn(args.steps, run_dir=run_dir)
+        cfg = model.config
         last = torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
         policy, name, train_steps = policy_from_entry(last["policy"]).frozen_act(), \
             f"antmaze_baseline_dense_ppo_s{args.seed}", last["env_steps"]

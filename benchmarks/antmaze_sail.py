@@ -23,10 +23,11 @@ import yaml
 
 import xmorph
 from benchmarks.common import RESULTS, record_start, write_result
-from xmorph.cli import _key_values, _shipped_controller
+from xmorph.config import parse_overrides
+from xmorph.controller import shipped_controller
 from xmorph.evaluate import evaluate_policy
 from xmorph.rl.policy import load_policy, policy_from_entry, save_policy
-from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
+from xmorph.sail.algorithm import SAIL
 
 
 def main() -> None:
@@ -38,7 +39,7 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     parser.add_argument("--name", default=None, help="a variant's name, needed with --set")
     args = parser.parse_args()
-    overrides = _key_values(args.set, "--set")
+    overrides = parse_overrides(args.set)
     if overrides and not args.name:
         parser.error("--set needs --name, so that the variant does not overwrite the default's files")
     if args.threads:
@@ -46,12 +47,16 @@ def main() -> None:
     record_start()
     variant = f"{args.name}-" if args.name else ""
     run_dir = Path("runs") / f"sail-point-ant-{variant}s{args.seed}"
-    config = SAILConfig.from_dict({
-        "expert": "point", "imitator": "ant", "maze": "umaze", "iterations": args.iterations, "seed": args.seed,
-        "controller": _shipped_controller("ant"), **CROSS_BODY_SUBGOALS, "torch_threads": args.threads,
-        **overrides})
+    model = SAIL(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, seed=args.seed,
+                 torch_threads=args.threads, **overrides)  # the cross_body preset, as `xmorph train` picks it
     start = time.perf_counter()
-    train(config, run_dir, resume=(run_dir / "config.yaml").is_file())
+    resume = (run_dir / "config.yaml").is_file()
+    if resume:  # a larger budget continues the run
+        run = yaml.safe_load((run_dir / "config.yaml").read_text())
+        if run.get("iterations") != args.iterations:
+            (run_dir / "config.yaml").write_text(yaml.safe_dump({**run, "iterations": args.iterations},
+                                                                sort_keys=False))
+    model.learn(run_dir=run_dir, resume=resume)
     wall = time.perf_counter() - start
     env = xmorph.make_maze_env("ant", "umaze")
     last = torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
@@ -67,7 +72,7 @@ def main() -> None:
     result = {"run_dir": str(run_dir), "config": run_config,
               "init": init.to_dict(), "final": final.to_dict(), "sail_env_steps": last["env_steps"],
               "pretrain_env_steps": last["pretrain_env_steps"],
-              "controller_env_steps": json.loads(Path(_shipped_controller("ant")).with_suffix(".json")
+              "controller_env_steps": json.loads(shipped_controller("ant").with_suffix(".json")
                                                  .read_text()).get("trained_env_steps"),
               "seconds_per_phase": last["timings"], "wall_seconds_this_invocation": wall, "learning_curve": curve}
     path = write_result(name, result)

@@ -22,10 +22,10 @@ import torch
 
 import xmorph
 from benchmarks.common import record_start, write_result
-from xmorph.cli import _key_values, _shipped_controller
+from xmorph.config import parse_overrides
+from xmorph.controller import shipped_controller
 from xmorph.evaluate import evaluate_policy
-from xmorph.runs import Run
-from xmorph.sail.trainer import SAILConfig, SAILTrainer
+from xmorph.sail.algorithm import SAIL, SAILConfig
 
 
 def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, episodes: int, controller: str,
@@ -35,14 +35,15 @@ def init_success(seed: int, subgoal_cells: float, min_subgoal_cells: float, epis
                                 "min_subgoal_cells": min_subgoal_cells, "final_approach_cells": final_approach_cells,
                                 **(overrides or {})})
     with tempfile.TemporaryDirectory() as tmp:
-        trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
+        trainer = SAIL(cfg)  # as written: no preset
+        trainer.build(Path(tmp) / "run")
         trainer.pretrain_state_predictor()
     policy = trainer.prior_policy()  # = the SubgoalPolicy at iteration 0 (tests/test_sail_components.py)
     result = evaluate_policy(policy, xmorph.make_maze_env("ant", "umaze"), episodes=episodes, progress=False,
                              keep_trajectories=False)
     return {"seed": seed, "subgoal_cells": subgoal_cells, "min_subgoal_cells": min_subgoal_cells,
             "final_approach_cells": final_approach_cells, **(overrides or {}),
-            "lookahead": trainer.cfg.lookahead, "success_rate": result.success_rate,
+            "lookahead": trainer.config.lookahead, "success_rate": result.success_rate,
             "goal_cell_rate": result.goal_cell_rate, "flip_rate": result.flip_rate,
             "mean_steps_to_goal": result.mean_steps_to_goal}
 
@@ -61,8 +62,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     record_start()
-    controller = args.controller or _shipped_controller("ant")
-    overrides = _key_values(args.set, "--set")
+    controller = args.controller or str(shipped_controller("ant"))
+    overrides = parse_overrides(args.set)
     summary = []
     rows = []
     for pair in args.pairs:

@@ -32,16 +32,13 @@ def measure(steps: int, seed: int = 0) -> dict[str, float]:
     import numpy as np
     import torch
 
-    from xmorph.cli import _shipped_controller
-    from xmorph.runs import Run
     from xmorph.rl.rollout import collect
-    from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
+    from xmorph.sail.algorithm import SAIL
 
     torch.set_num_threads(1)
-    cfg = SAILConfig.from_dict({"expert": "point", "imitator": "ant", "maze": "umaze", "seed": seed,
-                                "controller": _shipped_controller("ant"), **CROSS_BODY_SUBGOALS})
+    trainer = SAIL(expert="point", imitator="ant", maze="umaze", seed=seed)  # the cross_body preset
     with tempfile.TemporaryDirectory() as tmp:
-        trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
+        trainer.build(Path(tmp) / "run")
         trainer.pretrain_state_predictor()
     policy = trainer.ac.policy
     policy.predictor.load_state_dict(trainer.predictor.state_dict())
@@ -50,7 +47,7 @@ def measure(steps: int, seed: int = 0) -> dict[str, float]:
 
     env.reset(seed=seed)
     start = time.perf_counter()
-    for a in rng.uniform(-1.0, 1.0, (steps, trainer.act_dim)):
+    for a in rng.uniform(-1.0, 1.0, (steps, trainer.task.act_dim)):
         _, _, terminated, truncated, _ = env.step(a)
         if terminated or truncated:
             env.reset()

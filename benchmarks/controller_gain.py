@@ -16,7 +16,9 @@ import numpy as np
 import torch
 
 from benchmarks.common import record_start, write_result
-from xmorph.controller import ControllerConfig, load_controller, path_following
+from xmorph.assets import MORPHOLOGIES_DIR
+from xmorph.controller import ControllerConfig, path_following
+from xmorph.rl.policy import load_policy_module
 
 
 class _Clipped:
@@ -32,7 +34,7 @@ class _Clipped:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--controller", default="morphologies/ant/controller.pt")
+    parser.add_argument("--controller", default=str(MORPHOLOGIES_DIR / "ant" / "controller.pt"))
     parser.add_argument("--walks", type=int, default=50)
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -41,11 +43,11 @@ def main() -> None:
     for maze in ("arena", "medium"):
         cfg = ControllerConfig(maze=maze)
         for gain in (1.0, 0.85, 0.7):
-            result = path_following(load_controller(args.controller).with_gain(gain), cfg, episodes=args.walks)
+            result = path_following(load_policy_module(args.controller).with_gain(gain), cfg, episodes=args.walks)
             rows.append({"maze": maze, "gain": gain, "clip": None, **result})
             print(rows[-1], flush=True)
         for limit in (0.8, 0.7, 0.6):
-            result = path_following(_Clipped(load_controller(args.controller).with_gain(1.0), limit), cfg,
+            result = path_following(_Clipped(load_policy_module(args.controller).with_gain(1.0), limit), cfg,
                                     episodes=args.walks)
             rows.append({"maze": maze, "gain": 1.0, "clip": limit, **result})
             print(rows[-1], flush=True)

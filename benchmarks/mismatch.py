@@ -16,7 +16,7 @@ import json
 from pathlib import Path
 
 from benchmarks.common import RESULTS, record_start, write_result
-from xmorph.cli import _key_values
+from xmorph.config import parse_overrides
 from xmorph.morphology import load_morphology_dir
 from xmorph.suite import run_mismatch_suite
 
@@ -66,7 +66,7 @@ def main() -> None:
     table = run_mismatch_suite(args.out, imitators=args.imitators, methods=args.methods, seeds=args.seeds,
                                steps=args.steps, num_demos=args.num_demos, eval_episodes=args.eval_episodes,
                                address=args.address, num_cpus=args.num_cpus,
-                               overrides=_key_values(args.set, "--set"))
+                               overrides=parse_overrides(args.set))
     path = write_result(args.name, {"suite_folder": args.out, "note": args.note, **table,
                                     "learning_curves": learning_curves(Path(args.out) / "cells"),
                                     "last_policy_returns": last_policy_returns(Path(args.out) / "cells")})
@@ -74,7 +74,7 @@ def main() -> None:
     header = (f"Made by `{info['command']}` at commit {info['commit'][:7]}{' (dirty)' if info['dirty'] else ''} on "
               f"{info['machine']['cpus']} CPUs: {args.steps} env steps per cell, seeds {args.seeds}, "
               f"{args.eval_episodes} evaluation episodes of the final policy, {args.num_demos} expert "
-              f"demonstrations; % of expert is of the committed expert's return (experts/<body>/expert.json); "
+              f"demonstrations; % of expert is of the committed expert's return (the shipped <body>/expert.json); "
               f"'expert as is' is the expert's own policy run on the imitator's body.\n\n")
     (RESULTS / f"{args.name}.md").write_text(header + (Path(args.out) / "mismatch.md").read_text())
     print(f"wrote {path} and {RESULTS / f'{args.name}.md'}")

@@ -22,19 +22,19 @@ from pathlib import Path
 import torch
 
 from benchmarks.common import record_start, write_result
-from xmorph.cli import _key_values
+from xmorph.assets import EXPERTS_DIR
+from xmorph.config import parse_overrides
 from xmorph.experts.trained import load_expert_policy
-from xmorph.runs import Run
-from xmorph.sail.trainer import SAILConfig, SAILTrainer
+from xmorph.sail.algorithm import SAIL
 from xmorph.tasks import make_task
 
 
 def init_return(expert: str, imitator: str, demos: str, explore: str, seed: int, episodes: int,
                 overrides: dict | None = None) -> dict:
-    cfg = SAILConfig.from_dict({"expert": expert, "imitator": imitator, "maze": None, "demos": demos, "seed": seed,
-                                "explore": explore, "torch_threads": 1, **(overrides or {})})
+    trainer = SAIL({"expert": expert, "imitator": imitator, "maze": None, "demos": demos, "seed": seed,
+                    "explore": explore, "torch_threads": 1, **(overrides or {})})  # the mismatch_body preset
     with tempfile.TemporaryDirectory() as tmp:
-        trainer = SAILTrainer(cfg, Run(Path(tmp) / "run", cfg.to_dict(), tensorboard=False))
+        trainer.build(Path(tmp) / "run")
         trainer.pretrain_state_predictor()
         trainer.pretrain_inverse_dynamics()
         trainer.pretrain_policy()
@@ -58,9 +58,9 @@ def main() -> None:
     args = parser.parse_args()
     record_start()
     torch.set_num_threads(1)
-    overrides = _key_values(args.set, "--set")
+    overrides = parse_overrides(args.set)
     rows = []
-    expert_policy = load_expert_policy(Path("experts") / args.expert / "expert.zip")
+    expert_policy = load_expert_policy(EXPERTS_DIR / args.expert / "expert.zip")
     for imitator in args.imitators:
         task = make_task(imitator, None)
         as_is = task.evaluate(expert_policy, args.episodes)["mean_return"]

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from importlib import metadata
 
+from xmorph.assets import EXPERTS_DIR
 from benchmarks.common import record_start, write_result
 from xmorph.experts.trained import load_expert_policy
 from xmorph.tasks import make_task
@@ -23,7 +24,7 @@ from xmorph.tasks import make_task
 def fingerprint(imitator: str = "heavy_ant", expert: str = "ant", episodes: int = 20) -> dict:
     task = make_task(imitator, None)
     try:
-        evaluation = task.evaluate(load_expert_policy(f"experts/{expert}/expert.zip"), episodes)
+        evaluation = task.evaluate(load_expert_policy(EXPERTS_DIR / expert / "expert.zip"), episodes)
     finally:
         task.close()
     return {"imitator": imitator, "expert": expert, "episodes": episodes, "mean_return": evaluation["mean_return"],

@@ -24,10 +24,8 @@ import numpy as np
 import torch
 
 from benchmarks.common import env_step_rate, record_start, write_result
-from xmorph.cli import _shipped_controller
-from xmorph.runs import Run
 from xmorph.sail.critic import WassersteinCritic
-from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer
+from xmorph.sail.algorithm import SAIL
 
 
 def reward_labelling(steps: int = 2048, expert_states: int = 50 * 700, dim: int = 29) -> dict[str, float]:
@@ -73,14 +71,13 @@ def main() -> None:
     record_start()
     run_dir = Path("runs") / "bench-sail-iteration"
     shutil.rmtree(run_dir, ignore_errors=True)
-    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, num_demos=50,
-                     explore_steps=2048, inverse_pretrain_updates=100, predictor_epochs=5, pretrain_updates=100,
-                     eval_every=10**6, checkpoint_every=10**6, value_warmup=0, policy=args.policy,
-                     controller=_shipped_controller("ant") if args.policy == "subgoal" else None,
-                     **(CROSS_BODY_SUBGOALS if args.policy == "subgoal" else {}))
-    trainer = SAILTrainer(cfg, Run(run_dir, cfg.resolved().to_dict(), tensorboard=False))
+    trainer = SAIL(expert="point", imitator="ant", maze="umaze", iterations=args.iterations, num_demos=50,
+                   explore_steps=2048, inverse_pretrain_updates=100, predictor_epochs=5, pretrain_updates=100,
+                   eval_every=10**6, checkpoint_every=10**6, value_warmup=0, policy=args.policy,
+                   preset="cross_body" if args.policy == "subgoal" else "none")
     rate = env_step_rate("ant", "umaze")
-    trainer.train(progress=False)
+    trainer.learn(run_dir=run_dir, progress=False)
+    cfg = trainer.config
     phases = ("collect", "critic", "inverse", "ppo")
     per_iteration = {k: trainer.timings[k] / args.iterations for k in phases}
     total = sum(per_iteration.values())
@@ -92,7 +89,8 @@ def main() -> None:
         "controller": cfg.controller,
         "iterations_timed": args.iterations,
         "steps_per_iteration": cfg.steps_per_iteration,
-        "sizes": {"policy_input": trainer.obs_dim, "body_state": trainer.state_dim, "action": trainer.act_dim,
+        "sizes": {"policy_input": trainer.task.obs_dim, "body_state": trainer.task.state_dim,
+                  "action": trainer.task.act_dim,
                   "critic_input": trainer.space.dim, "hidden": list(cfg.hidden)},
         "seconds_per_iteration": total,
         "seconds_per_phase": per_iteration,

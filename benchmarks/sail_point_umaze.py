@@ -21,8 +21,8 @@ import torch
 import xmorph
 from benchmarks.common import record_start, write_result
 from xmorph.evaluate import evaluate_policy
-from xmorph.rl.policy import load_policy, policy_from_entry
-from xmorph.sail.trainer import SAILConfig, train
+from xmorph.rl.policy import Actor, load_policy, policy_from_entry
+from xmorph.sail.algorithm import SAIL, SAILConfig
 
 WEAK = dict(num_demos=5, inverse_from_demos=False, explore_steps=2000, lookahead=1)
 
@@ -42,7 +42,8 @@ def main() -> None:
                         torch_threads=args.threads,
                         **(WEAK if args.prior == "weak" else {}))
     start = time.perf_counter()
-    train(config, run_dir, resume=(run_dir / "config.yaml").is_file())
+    resume = (run_dir / "config.yaml").is_file()
+    SAIL(None if resume else config).learn(run_dir=run_dir, resume=resume)
     wall = time.perf_counter() - start
 
     env = xmorph.make_maze_env("point", "umaze")
@@ -50,7 +51,7 @@ def main() -> None:
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     init = evaluate_policy(load_policy(run_dir / "checkpoints" / "pretrained.pt"), env, episodes=args.episodes,
                            progress=False)
-    final = evaluate_policy(policy_from_entry(last["policy"]).act, env, episodes=args.episodes, progress=False)
+    final = evaluate_policy(Actor(policy_from_entry(last["policy"])), env, episodes=args.episodes, progress=False)
     curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
               "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
     result = {

@@ -39,22 +39,24 @@ def test_behavioural_cloning_refuses_another_action_space():
 
 def test_gail_runs_resumes_and_bc_init_starts_from_bc(tmp_path):
     """BC-initialised GAIL on point demonstrations: it starts where BC ends, trains, and resumes."""
-    from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
-
-    cfg = AdversarialConfig(method="gail", num_demos=10, bc_init=True, bc_updates=2000, iterations=2,
-                            steps_per_iteration=512, disc_steps=5, hidden=(64, 64), eval_every=1, eval_episodes=10,
-                            checkpoint_every=1, value_warmup=5)
-    train_adversarial(cfg, tmp_path / "run", progress=False)
+    from xmorph.baselines.gail import BCGAIL
     from xmorph.runs import Run
+
+    model = BCGAIL(num_demos=10, bc_updates=2000, iterations=2, steps_per_iteration=512, disc_steps=5,
+                   hidden=(64, 64), eval_every=1, eval_episodes=10, checkpoint_every=1, value_warmup=5)
+    assert model.config.bc_init
+    model.learn(run_dir=tmp_path / "run", progress=False)
 
     rows = Run(tmp_path / "run", resume=True).metrics()
     assert rows[0]["init/success_rate"] >= 0.7  # BC-initialised: the point already reaches the goal
     assert np.isfinite(rows[-1]["disc_loss"])
     run = Run(tmp_path / "run", resume=True, tensorboard=False)
     run.update_config({**run.config, "iterations": 3})  # one more iteration, continued from the checkpoint
-    more = train_adversarial(None, tmp_path / "run", resume=True, progress=False)
+    more = BCGAIL().learn(run_dir=tmp_path / "run", resume=True, progress=False)
     steps = [r["step"] for r in Run(tmp_path / "run", resume=True).metrics()]
-    assert more["step"] == 3 and steps == [0, 1, 2, 3]
+    assert more.iteration == 3 and steps == [0, 1, 2, 3]
+    model.learn(4 * 512, progress=False)  # learn again: trains on in the same run folder
+    assert [r["step"] for r in Run(tmp_path / "run", resume=True).metrics()] == [0, 1, 2, 3, 4]
 
 
 def test_gail_deploys_the_average_of_its_policies_and_resumes_with_it(tmp_path):
@@ -62,14 +64,12 @@ def test_gail_deploys_the_average_of_its_policies_and_resumes_with_it(tmp_path):
     the average is checkpointed and resumed with the rest."""
     import torch
 
-    from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+    from xmorph.baselines.gail import GAIL
     from xmorph.runs import Run
-    from xmorph.rl.ppo import PPOConfig
 
-    cfg = AdversarialConfig(method="gail", num_demos=3, iterations=2, steps_per_iteration=256, disc_steps=2,
-                            hidden=(16, 16), eval_every=1, eval_episodes=2, checkpoint_every=1, value_warmup=0,
-                            ppo=PPOConfig(average_decay=0.5))
-    last = train_adversarial(cfg, tmp_path / "run", progress=False)
+    last = GAIL(num_demos=3, iterations=2, steps_per_iteration=256, disc_steps=2, hidden=(16, 16), eval_every=1,
+                eval_episodes=2, checkpoint_every=1, value_warmup=0,
+                ppo={"average_decay": 0.5}).learn(run_dir=tmp_path / "run", progress=False).run.metrics()[-1]
     assert "eval_last_policy/success_rate" in last
     state = torch.load(tmp_path / "run" / "checkpoints" / "latest.pt", weights_only=False)
     deployed = state["policy"]["state_dict"]["mean.0.weight"]
@@ -77,63 +77,64 @@ def test_gail_deploys_the_average_of_its_policies_and_resumes_with_it(tmp_path):
     assert not torch.equal(deployed, state["actor_critic"]["policy.mean.0.weight"])
     run = Run(tmp_path / "run", resume=True, tensorboard=False)
     run.update_config({**run.config, "iterations": 3})
-    assert train_adversarial(None, tmp_path / "run", resume=True, progress=False)["step"] == 3
+    assert GAIL().learn(run_dir=tmp_path / "run", resume=True, progress=False).iteration == 3
 
 
 def test_airl_on_a_gymnasium_task_and_refused_in_a_maze(tmp_path, random_flat_dataset):
-    from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
+    from xmorph.baselines.airl import AIRL
 
     folder = random_flat_dataset("swimmer")
-    cfg = AdversarialConfig(method="airl", expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder),
-                            iterations=1, steps_per_iteration=256, disc_steps=3, hidden=(16,), eval_every=1,
-                            eval_episodes=1)
-    metrics = train_adversarial(cfg, tmp_path / "run", progress=False)
+    metrics = AIRL(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=str(folder), iterations=1,
+                   steps_per_iteration=256, disc_steps=3, hidden=(16,), eval_every=1,
+                   eval_episodes=1).learn(run_dir=tmp_path / "run", progress=False).run.metrics()[-1]
     assert np.isfinite(metrics["eval/mean_return"]) and np.isfinite(metrics["disc_loss"])
     # the ant's policy sees 105 entries, its state (the discriminator's input) is 27 of them
     folder = random_flat_dataset("ant", steps=30)
-    cfg = AdversarialConfig(method="airl", expert="ant", imitator="light_ant", maze=None, demos=str(folder),
-                            iterations=1, steps_per_iteration=128, disc_steps=2, hidden=(16,), eval_every=1,
-                            eval_episodes=1)
-    metrics = train_adversarial(cfg, tmp_path / "ant-run", progress=False)
+    metrics = AIRL(expert="ant", imitator="light_ant", maze=None, demos=str(folder), iterations=1,
+                   steps_per_iteration=128, disc_steps=2, hidden=(16,), eval_every=1,
+                   eval_episodes=1).learn(run_dir=tmp_path / "ant-run", progress=False).run.metrics()[-1]
     assert np.isfinite(metrics["disc_loss"])
     with pytest.raises(XmorphError, match="AIRL"):
-        train_adversarial(AdversarialConfig(method="airl"), tmp_path / "maze", progress=False)
+        AIRL().learn(run_dir=tmp_path / "maze", progress=False)
+    assert not (tmp_path / "maze").exists()  # refused before a run folder was made
 
 
 @pytest.mark.parametrize("method", ["gail", "airl"])
 def test_adversarial_rewards_absorb_a_failure_like_sails(method, tmp_path, random_flat_dataset):
     """A step that ends its episode in a failure (a fall) is worth its reward for ever after, r / (1 - gamma),
     with `absorbing_failures` (as in SAIL); other steps keep the discriminator's reward."""
-    from xmorph.baselines.adversarial import AdversarialConfig, AdversarialTrainer
-    from xmorph.runs import Run
+    from xmorph.methods import method_class
     from xmorph.rl.nets import as_tensor
+    from xmorph.rl.rollout import Rollout
 
     folder = random_flat_dataset("swimmer", steps=20)
     rng = np.random.default_rng(0)
     s = as_tensor(rng.standard_normal((3, 8)))
-    imitator = {"s": s, "a": as_tensor(rng.uniform(-1, 1, (3, 2))), "s_next": s + 0.1,
-                "done": as_tensor([0.0, 1.0, 0.0]), "log_pi": as_tensor([-1.0, -1.0, -1.0])}
+    z = np.zeros(3, np.float32)
+    rollout = Rollout(obs=z, next_obs=z, actions=rng.uniform(-1, 1, (3, 2)).astype(np.float32),
+                      log_probs=np.full(3, -1.0, np.float32), rewards=z, terminated=np.array([0, 1, 0], np.float32),
+                      episode_end=np.array([0, 1, 1], np.float32), successes=[False],
+                      failed=np.array([0.0, 1.0, 0.0]), states=s.numpy(), next_states=(s + 0.1).numpy())
     rewards = {}
+    cls = method_class(method)
     for absorbing in (True, False):
-        cfg = AdversarialConfig(method=method, expert="swimmer", imitator="swimmer", maze=None, demos=str(folder),
-                                hidden=(16,), absorbing_failures=absorbing)
-        trainer = AdversarialTrainer(cfg, Run(tmp_path / f"run-{absorbing}"))  # seeded: the same discriminator
-        rewards[absorbing] = trainer.relabel_rewards(imitator, np.array([0.0, 1.0, 0.0]))
-    np.testing.assert_allclose(rewards[True], rewards[False] * np.array([1.0, 1.0 / (1 - cfg.ppo.gamma), 1.0]),
+        trainer = cls(expert="swimmer", imitator="swimmer", maze=None, demos=str(folder), hidden=(16,),
+                      absorbing_failures=absorbing, disc_steps=0)
+        trainer.build(tmp_path / f"run-{absorbing}")  # seeded: the same discriminator
+        rewards[absorbing], _ = trainer._rewards(rollout, torch.Generator().manual_seed(0))
+    np.testing.assert_allclose(rewards[True], rewards[False] * np.array([1.0, 1.0 / (1 - trainer.config.ppo.gamma), 1.0]),
                                rtol=1e-5)
     assert abs(rewards[False][1]) > 1e-6  # the test can tell the two apart
     # by default only AIRL absorbs: GAIL's reward is positive, so a fall's reward for ever would pay falling
-    default = AdversarialTrainer(AdversarialConfig(method=method, expert="swimmer", imitator="swimmer", maze=None,
-                                                   demos=str(folder), hidden=(16,)), Run(tmp_path / "default"))
-    assert default.absorbs_failures == (method == "airl")
+    assert cls.absorbs_failures == (method == "airl")
 
 
 def test_gail_discriminator_rewards_expert_like_pairs_more():
     """Trained on expert (s, a) against shifted pairs, the GAIL reward ranks the expert's pairs higher."""
-    from xmorph.baselines.adversarial import Discriminator
+    from xmorph.baselines.gail import GAILDiscriminator
 
     torch.manual_seed(0)
-    disc = Discriminator("gail", 3, 2, (32, 32), 0.99)
+    disc = GAILDiscriminator(3, 2, (32, 32))
     expert_s, expert_a = torch.randn(512, 3), torch.full((512, 2), 0.5)
     other_s, other_a = torch.randn(512, 3) + 1.5, torch.full((512, 2), -0.5)
     disc.state_norm.fit(torch.cat([expert_s, other_s]))
@@ -256,20 +257,18 @@ def test_expert_on_normalised_observations_acts_on_raw_ones(tmp_path):
 
 
 def test_dense_ppo_killed_and_resumed_ends_as_one_never_interrupted(tmp_path, monkeypatch):
-    """The shared PPO-on-env-reward loop (`xmorph.rl`), through the dense-reward baseline: a run killed in its third
-    iteration and resumed from its checkpoint ends with the same weights as a run never interrupted."""
+    """The shared on-policy loop (`xmorph.rl.algorithm`), through the dense-reward baseline: a run killed in its
+    third iteration and resumed from its checkpoint ends with the same weights as a run never interrupted."""
     import torch
 
-    import xmorph.rl
-    from xmorph.baselines.dense_ppo import DensePPOConfig, train_dense_ppo
-    from xmorph.rl.ppo import PPOConfig
+    import xmorph.rl.algorithm
+    from xmorph.baselines.dense_ppo import PPO
 
-    cfg = DensePPOConfig(morphology="point", maze="umaze", steps=3 * 256, steps_per_iteration=256,
-                         hidden=(16,), eval_every=2, eval_episodes=1, checkpoint_every=1,
-                         ppo=PPOConfig(kl_coef=0.0, epochs=2, minibatch_size=128))
-    train_dense_ppo(cfg, tmp_path / "whole", progress=False)
+    cfg = dict(morphology="point", maze="umaze", iterations=3, steps_per_iteration=256, hidden=(16,), eval_every=2,
+               eval_episodes=1, checkpoint_every=1, ppo={"kl_coef": 0.0, "epochs": 2, "minibatch_size": 128})
+    PPO(cfg).learn(run_dir=tmp_path / "whole", progress=False)
 
-    update, calls = xmorph.rl.ppo_update, []
+    update, calls = xmorph.rl.algorithm.ppo_update, []
 
     def dies_in_the_third(*args, **kwargs):
         calls.append(1)
@@ -277,11 +276,11 @@ def test_dense_ppo_killed_and_resumed_ends_as_one_never_interrupted(tmp_path, mo
             raise KeyboardInterrupt
         return update(*args, **kwargs)
 
-    monkeypatch.setattr(xmorph.rl, "ppo_update", dies_in_the_third)
+    monkeypatch.setattr(xmorph.rl.algorithm, "ppo_update", dies_in_the_third)
     with pytest.raises(KeyboardInterrupt):
-        train_dense_ppo(cfg, tmp_path / "killed", progress=False)
-    monkeypatch.setattr(xmorph.rl, "ppo_update", update)
-    train_dense_ppo(cfg, tmp_path / "killed", resume=True, progress=False)
+        PPO(cfg).learn(run_dir=tmp_path / "killed", progress=False)
+    monkeypatch.setattr(xmorph.rl.algorithm, "ppo_update", update)
+    PPO().learn(run_dir=tmp_path / "killed", resume=True, progress=False)
 
     whole, resumed = (torch.load(tmp_path / name / "checkpoints" / "latest.pt", weights_only=False)
                       for name in ("whole", "killed"))

@@ -4,7 +4,7 @@ import pytest
 import xmorph
 from xmorph.evaluate import evaluate_policy, plot_trajectories, wilson_interval
 from xmorph.experts import make_expert
-from xmorph.rl.policy import GaussianMLPPolicy, RandomPolicy, load_policy, save_policy
+from xmorph.rl.policy import Actor, GaussianMLPPolicy, RandomPolicy, load_policy, save_policy
 
 
 def test_wilson_interval_known_values():
@@ -39,13 +39,22 @@ def test_saved_policy_checkpoint_reloads_identically(tmp_path):
     path = save_policy(torch_policy, tmp_path / "policy.pt")
     policy = load_policy(path)
     obs, _ = env.reset(seed=0)
-    np.testing.assert_allclose(policy(obs), torch_policy.act(obs), rtol=1e-5, atol=1e-6)  # numpy f64 vs torch f32
+    torch_action, _ = Actor(torch_policy).predict(obs)
+    np.testing.assert_allclose(policy(obs), torch_action, rtol=1e-5, atol=1e-6)  # numpy f64 vs torch f32
     result = evaluate_policy(policy, env, episodes=2, progress=False)
     assert result.episodes == 2
 
 
-def test_frozen_act_equals_act():
+def test_frozen_act_equals_predict_and_predict_takes_batches():
     env = xmorph.make_maze_env("ant", "umaze")
     policy = GaussianMLPPolicy(obs_dim=31, act_dim=8, hidden=(32, 32), cell_size=4.0, activation="relu")
     obs, _ = env.reset(seed=0)
-    np.testing.assert_allclose(policy.frozen_act()(obs), policy.act(obs), atol=1e-5)
+    action, state = Actor(policy).predict(obs)
+    np.testing.assert_allclose(policy.frozen_act()(obs), action, atol=1e-5)
+    assert state is None
+    batch = {k: np.stack([v, v + 1.0]) for k, v in obs.items()}  # as a vectorised env passes them
+    actions, _ = Actor(policy).predict(batch)
+    assert actions.shape == (2, 8)
+    np.testing.assert_allclose(actions[0], action, atol=1e-6)
+    sampled, _ = Actor(policy).predict(obs, deterministic=False)
+    assert sampled.shape == (8,) and not np.allclose(sampled, action)

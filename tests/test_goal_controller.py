@@ -1,9 +1,10 @@
 import numpy as np
 
 import xmorph
-from xmorph.controller import (ControllerConfig, PathTask, SubgoalTask, in_line_of_sight, load_controller,
-                                   path_following, reach_accuracy, train_controller)
+from xmorph.controller import (ControllerConfig, GoalController, PathTask, SubgoalTask, in_line_of_sight,
+                               path_following, reach_accuracy)
 from xmorph.goals import relative_goal_obs
+from xmorph.rl.policy import load_policy_module
 
 
 def test_subgoals_are_nearby_and_on_free_floor():
@@ -37,10 +38,10 @@ def test_progress_is_rewarded_and_flips_are_penalised():
 
 
 def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
-    cfg = ControllerConfig(morphology="point", steps=2 * 512, steps_per_iteration=512, eval_every=2,
+    cfg = ControllerConfig(morphology="point", iterations=2, steps_per_iteration=512, eval_every=2,
                            eval_episodes=2, checkpoint_every=1, hidden=(16,))
-    train_controller(cfg, tmp_path / "c", progress=False)
-    policy = load_controller(tmp_path / "c" / "checkpoints" / "latest.pt")
+    GoalController(cfg).learn(run_dir=tmp_path / "c", progress=False)
+    policy = load_policy_module(tmp_path / "c" / "checkpoints" / "latest.pt")
     result = reach_accuracy(policy, cfg, episodes=3, max_steps=20)
     assert 0.0 <= result["reach_rate"] <= 1.0
     code, out, err = cli("controller", "evaluate", str(tmp_path / "c"), "--episodes", "2", "--ship",
@@ -139,8 +140,8 @@ def test_path_following_measures_falls_and_speed(tmp_path, cli):
     cfg = ControllerConfig(morphology="point", maze="medium")
     result = path_following(_Chaser(1.0), cfg, episodes=2, steps=100)
     assert result["fall_rate"] == 0.0 and result["cells_per_step"] > 0.01
-    train_controller(ControllerConfig(morphology="point", task="path", steps=512, steps_per_iteration=512,
-                                      eval_episodes=3, hidden=(16,)), tmp_path / "p", progress=False)
+    GoalController(morphology="point", task="path", iterations=1, steps_per_iteration=512, eval_episodes=3,
+                   hidden=(16,)).learn(run_dir=tmp_path / "p", progress=False)
     rows = [r for r in (tmp_path / "p" / "metrics.jsonl").read_text().splitlines() if "eval/fall_rate" in r]
     assert len(rows) == 1
     code, out, err = cli("controller", "evaluate", str(tmp_path / "p"), "--walks", "--episodes", "2", "--steps",

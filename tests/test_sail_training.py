@@ -7,10 +7,14 @@ import numpy as np
 import pytest
 import torch
 
+from xmorph.assets import EXPERTS_DIR
 from xmorph.goals import flatten_goal_obs
 from xmorph.rl.nets import as_tensor
 from xmorph.rl.ppo import PPOConfig
-from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, SAILTrainer, train
+from xmorph.config import load_preset
+from xmorph.controller import GoalController
+from xmorph.runs import Run
+from xmorph.sail.algorithm import SAIL, SAILConfig
 
 # A deliberately weak prior (5 demonstrations, a 2k-step exploration for g, no demonstration actions for g,
 # one-step prediction) so that the online phase has something to fix.
@@ -24,7 +28,7 @@ def _evals(run_dir):
 
 
 def test_point_imitating_point_improves_on_its_pretrained_policy(tmp_path):
-    train(SAILConfig(**WEAK_PRIOR, iterations=6, eval_every=3, seed=0), tmp_path / "run", progress=False)
+    SAIL(SAILConfig(**WEAK_PRIOR, iterations=6, eval_every=3, seed=0)).learn(run_dir=tmp_path / "run", progress=False)
     init, evals, _ = _evals(tmp_path / "run")
     final = evals[-1]
     assert final > init and (final >= init + 0.3 or final >= 0.9), (init, evals)
@@ -36,20 +40,20 @@ def test_resume_after_a_kill_gives_the_same_result(tmp_path, monkeypatch, averag
                      steps_per_iteration=512, eval_every=2, checkpoint_every=2, predictor_epochs=5,
                      inverse_pretrain_updates=100, pretrain_updates=100, seed=3,
                      ppo=PPOConfig(average_decay=average_decay))
-    train(cfg, tmp_path / "straight", progress=False)
+    SAIL(cfg).learn(run_dir=tmp_path / "straight", progress=False)
 
-    original = SAILTrainer.collect
+    original = SAIL._collect
 
     def killed_in_iteration_3(self, rng):
         if self.iteration == 3:
             raise KeyboardInterrupt  # as if the process died mid-iteration, after the checkpoint at 2
         return original(self, rng)
 
-    monkeypatch.setattr(SAILTrainer, "collect", killed_in_iteration_3)
+    monkeypatch.setattr(SAIL, "_collect", killed_in_iteration_3)
     with pytest.raises(KeyboardInterrupt):
-        train(cfg, tmp_path / "killed", progress=False)
-    monkeypatch.setattr(SAILTrainer, "collect", original)
-    train(cfg, tmp_path / "killed", resume=True, progress=False)
+        SAIL(cfg).learn(run_dir=tmp_path / "killed", progress=False)
+    monkeypatch.setattr(SAIL, "_collect", original)
+    SAIL().learn(run_dir=tmp_path / "killed", resume=True, progress=False)
 
     a = torch.load(tmp_path / "straight" / "checkpoints" / "latest.pt", weights_only=False)
     b = torch.load(tmp_path / "killed" / "checkpoints" / "latest.pt", weights_only=False)
@@ -82,11 +86,9 @@ TINY = dict(WEAK_PRIOR, explore_steps=300, iterations=1, steps_per_iteration=256
     {"state_space": "goal"},
 ])
 def test_ablation_switches_run(tmp_path, switches):
-    metrics = train(SAILConfig(**{**TINY, **switches}), tmp_path / "run", progress=False)
+    metrics = SAIL(SAILConfig(**{**TINY, **switches})).learn(run_dir=tmp_path / "run", progress=False).run.metrics()[-1]
     assert metrics["step"] == 1 and np.isfinite(metrics["policy_loss"])
     if switches.get("use_kl") is False:
-        from xmorph.runs import Run
-
         assert Run(tmp_path / "run", resume=True).config["ppo"]["kl_coef"] == 0.0
     if switches.get("use_wasserstein") is False:
         assert metrics["reward_mean"] == 0.0
@@ -105,19 +107,15 @@ def test_train_command_same_body(cli, tmp_path):
 def test_cross_morphology_sail_with_a_goal_controller(tmp_path, maze):
     """Point demonstrations, an ant imitator, a (tiny, untrained) ant controller as g: the pipeline runs in
     every built-in maze, writes a run folder and evaluates."""
-    from xmorph.controller import ControllerConfig, train_controller
-
-    ctl = ControllerConfig(morphology="ant", steps=256, steps_per_iteration=256, eval_every=10**6, hidden=(16,))
-    train_controller(ctl, tmp_path / "ctl", progress=False)
+    GoalController(morphology="ant", iterations=1, steps_per_iteration=256, eval_every=10**6,
+                   hidden=(16,)).learn(run_dir=tmp_path / "ctl", progress=False)
     cfg = SAILConfig(expert="point", imitator="ant", maze=maze, num_demos=3, lookahead=50,
                      controller=str(tmp_path / "ctl" / "checkpoints" / "latest.pt"), explore_steps=256,
                      iterations=1, steps_per_iteration=256, predictor_epochs=2, inverse_pretrain_updates=5,
                      pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(32,),
                      value_warmup=0)
-    metrics = train(cfg, tmp_path / "run", progress=False)
+    metrics = SAIL(cfg).learn(run_dir=tmp_path / "run", progress=False).run.metrics()[-1]
     assert metrics["step"] == 1 and np.isfinite(metrics["wasserstein"])
-    from xmorph.runs import Run
-
     run = Run(tmp_path / "run", resume=True)
     assert run.config["state_space"] == "goal" and run.config["policy"] == "subgoal"
     assert "eval/success_rate" in metrics and (tmp_path / "run" / "checkpoints" / "pretrained.pt").is_file()
@@ -126,14 +124,11 @@ def test_cross_morphology_sail_with_a_goal_controller(tmp_path, maze):
 def test_cross_morphology_prior_moves_the_ant_towards_its_first_subgoal(tmp_path):
     """The pre-trained prior (the shipped ant controller following the point-trained predictor's subgoals) moves
     the ant towards the first subgoal; random actions do not. Same start states, 40 steps each."""
-    from xmorph.cli import _shipped_controller
     from xmorph.registration import make_maze_env
-    from xmorph.runs import Run
-    from xmorph.sail.trainer import SAILTrainer
 
-    cfg = SAILConfig(expert="point", imitator="ant", maze="umaze", num_demos=10, predictor_epochs=30,
-                     controller=_shipped_controller("ant"), **CROSS_BODY_SUBGOALS, seed=0)
-    trainer = SAILTrainer(cfg, Run(tmp_path / "run", cfg.to_dict(), tensorboard=False))
+    trainer = SAIL(expert="point", imitator="ant", maze="umaze", num_demos=10, predictor_epochs=30, seed=0)
+    assert trainer.config.preset == "cross_body"
+    trainer.build(tmp_path / "run")
     trainer.pretrain_state_predictor()
     prior = trainer.prior_policy()
     env = make_maze_env("ant", "umaze")
@@ -145,7 +140,7 @@ def test_cross_morphology_prior_moves_the_ant_towards_its_first_subgoal(tmp_path
         for episode in range(5):
             obs, _ = env.reset(seed=100 + episode)
             x = as_tensor(flatten_goal_obs(obs, cell)[None])
-            subgoal = trainer.prior.target(as_tensor(trainer._state(obs)[None]), trainer._goals(x))[0].numpy()
+            subgoal = trainer.prior.target(as_tensor(trainer.task.state(obs)[None]), trainer._goals(x))[0].numpy()
             start = obs["achieved_goal"] / cell
             direction = (subgoal - start) / np.linalg.norm(subgoal - start)
             for _ in range(40):
@@ -176,29 +171,28 @@ def test_sail_on_a_standard_gymnasium_task_with_a_mismatched_body(tmp_path):
     back = load_demos(folder, expert="swimmer", flat=True)
     assert len(back) == 2 and back[0].states.shape == (1001, 8)
     np.testing.assert_allclose(back[0].states, demos[0].observations)
-    cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), iterations=2,
-                     steps_per_iteration=256, explore_steps=256, predictor_epochs=2, inverse_pretrain_updates=5,
-                     pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(16,),
-                     value_warmup=0)
-    metrics = train(cfg, tmp_path / "run", progress=False)
+    cfg = SAIL(expert="swimmer", imitator="light_swimmer", maze=None, demos=str(folder), iterations=2,
+                steps_per_iteration=256, explore_steps=256, predictor_epochs=2, inverse_pretrain_updates=5,
+                pretrain_updates=5, inverse_updates=5, eval_every=1, eval_episodes=1, hidden=(16,),
+                value_warmup=0).config
+    metrics = SAIL(cfg).learn(run_dir=tmp_path / "run", progress=False).run.metrics()[-1]
     assert metrics["step"] == 2 and np.isfinite(metrics["eval/mean_return"])
-    from xmorph.runs import Run
-
     config = Run(tmp_path / "run", resume=True).config
-    assert config["state_space"] == "full" and config["explore"] == "bc"  # a mismatch body explores by BC
-    assert config["sigma"] == 0.3  # and starts from the baselines' policy std, not the paper's 0.1
-    assert SAILConfig(expert="point", imitator="point").resolved().sigma == 0.1
-    chosen = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos="d", sigma=0.2)
-    assert chosen.resolved().sigma == 0.2
-    # g of a mismatch body is pre-trained on 50k steps (the authors' transfer mode), one body's on 20k
-    assert chosen.resolved().explore_steps == 50_000 and chosen.resolved().pretrain_rounds == 2
-    # and weighs the KL prior at 0.1, not 1.0: a mismatch body's prior, fit to the expert's states, can carry a
-    # failure of its own (the disabled ant's flips)
-    assert chosen.resolved().kl_coef == chosen.resolved().ppo.kl_coef == 0.1
-    point = SAILConfig(expert="point", imitator="point").resolved()
-    assert point.explore_steps == 20_000 and point.pretrain_rounds == 0
+    # a mismatch body's preset, recorded in the resolved config: it explores by BC, starts from the baselines'
+    # policy std, pre-trains g on 50k steps and weighs the KL prior at 0.1
+    assert config["state_space"] == "full" and config["preset"] == "mismatch_body"
+    for key, value in load_preset("mismatch_body").items():
+        assert config[key] == (256 if key == "explore_steps" else value), key  # the test's own explore_steps
+    assert config["ppo"]["kl_coef"] == 0.1
+    assert SAIL(expert="point", imitator="point").config.sigma == 0.1
+    chosen = SAIL(expert="swimmer", imitator="light_swimmer", maze=None, demos="d", sigma=0.2).config
+    assert chosen.sigma == 0.2 and chosen.explore_steps == 50_000  # a keyword wins over the preset's value
+    point = SAIL(expert="point", imitator="point").config
+    assert point.preset == "none" and point.explore_steps == 20_000 and point.pretrain_rounds == 0
     assert point.kl_coef == point.ppo.kl_coef == 1.0
-    assert SAILConfig(expert="point", imitator="point", use_kl=False).resolved().ppo.kl_coef == 0.0
+    # a SAILConfig is taken as written: no preset
+    assert SAIL(SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos="d")).config.sigma == 0.1
+    assert SAIL(expert="point", imitator="point", use_kl=False).config.ppo.kl_coef == 0.0
     with pytest.raises(Exception, match="kl_coef must be >= 0"):
         SAILConfig(expert="point", imitator="point", kl_coef=-1.0).resolved()
     with pytest.raises(Exception, match="explore_steps must be >= 0"):
@@ -218,7 +212,7 @@ def swimmer_expert_demos(tmp_path_factory) -> str:
     from xmorph.registration import make_task_env
 
     env = make_task_env("swimmer")
-    demos = collect_demonstrations(env, load_expert_policy("experts/swimmer/expert.zip"), 2, only_successful=False,
+    demos = collect_demonstrations(env, load_expert_policy(EXPERTS_DIR / "swimmer" / "expert.zip"), 2, only_successful=False,
                                    progress=False)
     return str(save_minari(demos, "test/swimmer-expert-v0", env, tmp_path_factory.mktemp("data")))
 
@@ -228,13 +222,12 @@ def test_bc_exploration_reaches_the_states_a_mismatch_body_must_learn_g_in(tmp_p
     init scored 1.6 against 137.9 with BC exploration, see `SAILConfig.explore`); exploring by a BC policy of the
     committed swimmer expert's demonstrations does: the explored states move forward at about half the expert's
     speed (the heavier body is slower), random ones barely move."""
-    from xmorph.runs import Run
-
     speeds = {}
     for explore in ("random", "bc"):
-        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
+        cfg = dict(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          explore=explore, explore_steps=1000, inverse_pretrain_updates=5, hidden=(64, 64))
-        trainer = SAILTrainer(cfg, Run(tmp_path / explore, cfg.to_dict(), tensorboard=False))
+        trainer = SAIL(cfg)
+        trainer.build(tmp_path / explore)
         trainer.pretrain_inverse_dynamics()
         speeds[explore] = float(trainer._explored_states[:, 3].mean())  # x velocity of the tip
         trainer.task.close()
@@ -247,14 +240,13 @@ def test_an_unclipped_prior_learns_and_proposes_actions_outside_the_box(tmp_path
     """`clip_prior=False`: g learns from exploration's actions as drawn (the swimmer expert's BC policy plus
     sigma noise leaves [-1, 1] often, the env clips them) and the prior's mean may leave the box; by default both
     stay inside it, and the env sees the same clipped actions either way."""
-    from xmorph.runs import Run
-
     outside, explored = {}, {}
     for clip in (True, False):
-        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
+        cfg = dict(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          explore_steps=1000, inverse_pretrain_updates=300, predictor_epochs=5, hidden=(64, 64),
                          clip_prior=clip)
-        trainer = SAILTrainer(cfg, Run(tmp_path / f"clip{clip}", cfg.to_dict(), tensorboard=False))
+        trainer = SAIL(cfg)
+        trainer.build(tmp_path / f"clip{clip}")
         trainer.pretrain_state_predictor()
         trainer.pretrain_inverse_dynamics()
         replay = trainer.inverse.replay
@@ -272,14 +264,13 @@ def test_an_unclipped_prior_learns_and_proposes_actions_outside_the_box(tmp_path
 def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_path, swimmer_expert_demos):
     """`pretrain_rounds`: fit to the prior only at the expert's and the exploration's states, the pre-trained
     policy drifts from the prior on the states it reaches itself; with DAgger rounds it follows the prior there."""
-    from xmorph.runs import Run
-
     errors, steps = {}, {}
     for rounds in (0, 2):
-        cfg = SAILConfig(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
+        cfg = dict(expert="swimmer", imitator="heavy_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          explore_steps=1000, inverse_pretrain_updates=300, predictor_epochs=5, pretrain_updates=300,
                          hidden=(64, 64), pretrain_rounds=rounds, pretrain_round_steps=1000)
-        trainer = SAILTrainer(cfg, Run(tmp_path / f"r{rounds}", cfg.to_dict(), tensorboard=False))
+        trainer = SAIL(cfg)
+        trainer.build(tmp_path / f"r{rounds}")
         trainer.pretrain_state_predictor()
         trainer.pretrain_inverse_dynamics()
         trainer.pretrain_policy()
@@ -298,14 +289,13 @@ def test_dagger_rounds_fit_the_policy_to_the_prior_where_the_policy_goes(tmp_pat
 def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_path, swimmer_expert_demos):
     """`critic_input='transition'`: phi scores consecutive state pairs. The expert's demonstrations played
     backwards visit the same states (a state critic cannot separate them) but not the same transitions."""
-    from xmorph.runs import Run
-
     gaps = {}
     for critic_input in ("state", "transition"):
-        cfg = SAILConfig(expert="swimmer", imitator="light_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
+        cfg = dict(expert="swimmer", imitator="light_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          critic_input=critic_input, explore_steps=256, inverse_pretrain_updates=5,
                          predictor_epochs=1, pretrain_updates=5, hidden=(16,))
-        trainer = SAILTrainer(cfg, Run(tmp_path / critic_input, cfg.to_dict(), tensorboard=False))
+        trainer = SAIL(cfg)
+        trainer.build(tmp_path / critic_input)
         trainer.pretrain_state_predictor()
         expert = trainer.expert_critic_inputs
         backwards = np.concatenate([
@@ -315,8 +305,8 @@ def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_p
         gaps[critic_input] = trainer.critic.fit(expert, backwards, steps=300, seed=0)
         trainer.pretrain_inverse_dynamics()
         trainer.pretrain_policy()
-        rollout = trainer.collect(np.random.default_rng(0))
-        rewards, _ = trainer.relabel_rewards(rollout)
+        rollout = trainer._collect(np.random.default_rng(0))
+        rewards, _ = trainer._rewards(rollout, torch.Generator().manual_seed(0))
         assert rewards.shape == (len(rollout.actions),) and np.isfinite(rewards).all()
         trainer.task.close()
     assert expert.shape[1] == 16  # the transition critic's input: (s, s') of the 8-d swimmer state

@@ -93,12 +93,14 @@ def test_sweep_cells_cover_the_grid():
 def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
     """`--set ppo.target_kl=...` reaches every method's PPO without resetting, e.g., GAIL's kl_coef 0."""
     from xmorph.baselines.adversarial import AdversarialConfig
-    from xmorph.cli import _key_values
-    from xmorph.sail.trainer import SAILConfig
+    from xmorph.config import parse_overrides
+    from xmorph.methods import for_method
+    from xmorph.sail.algorithm import SAILConfig
 
-    overrides = _key_values(["ppo.target_kl=0.03", "ppo.lr=1e-4", "beta=0.1"], "--set")
+    overrides = parse_overrides(["ppo.target_kl=0.03", "ppo.lr=1e-4", "beta=0.1"])
     assert overrides == {"ppo": {"target_kl": 0.03, "lr": 1e-4}, "beta": 0.1}
-    gail = AdversarialConfig.from_dict({"expert": "swimmer", "imitator": "light_swimmer", **overrides})
+    gail = AdversarialConfig.from_dict({"expert": "swimmer", "imitator": "light_swimmer",
+                                        **for_method("gail", overrides)})
     sail = SAILConfig.from_dict(overrides)
     assert gail.ppo.kl_coef == 0.0 and gail.ppo.target_kl == 0.03 and gail.ppo.lr == 1e-4
     assert sail.ppo.kl_coef == 1.0 and sail.ppo.target_kl == 0.03 and sail.beta == 0.1
@@ -139,16 +141,16 @@ def test_a_bc_cell_is_the_same_whatever_torch_drew_before(tmp_path, random_flat_
     """Seeds fixed end to end: a BC cell's policy (initial weights included) depends on its seed only."""
     import torch
 
+    from xmorph.baselines.bc import BC
     from xmorph.rl.policy import load_policy_module
-    from xmorph.suite import _behavioural_cloning
 
     folder = random_flat_dataset("swimmer", steps=20)
     config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None, "demos": str(folder), "seed": 3,
-              "updates": 5, "hidden": [16]}
+              "updates": 5, "hidden": [16], "eval_episodes": 1}
     weights = []
     for k in range(2):
         torch.manual_seed(100 + k)  # whatever ran before in the worker process
-        _behavioural_cloning(config, tmp_path / f"cell{k}")
+        BC(config).learn(run_dir=tmp_path / f"cell{k}", progress=False)
         weights.append(load_policy_module(tmp_path / f"cell{k}" / "checkpoints" / "latest.pt").state_dict())
     for name, value in weights[0].items():
         torch.testing.assert_close(value, weights[1][name], msg=name)
@@ -235,17 +237,24 @@ def test_a_ppo_field_an_older_folder_lacks_is_taken_at_its_default(tmp_path, ran
         run_cell(_tiny_sail_cell(demos, 2, ppo={"average_decay": 0.9}), tmp_path)
 
 
-def test_a_bc_cell_is_checked_on_the_fields_it_reads_only(tmp_path, random_flat_dataset):
-    """A suite's PPO settings do not concern BC (its finished cell is kept); its own fields do."""
+def test_suite_overrides_reach_the_methods_that_have_them_and_a_typo_is_refused(tmp_path, random_flat_dataset):
+    """A suite's PPO settings do not concern BC (its cells do not get them) and its finished cell is kept; a
+    field no method has (a typo) is an error with a did-you-mean, not silently ignored."""
+    from xmorph.config import ConfigError
     from xmorph.errors import XmorphError
-    from xmorph.suite import Cell, run_cell
+    from xmorph.suite import Cell, mismatch_cells, run_cell
 
-    config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None,
-              "demos": str(random_flat_dataset("swimmer", steps=20)), "seed": 0, "updates": 5, "hidden": [16]}
+    demos = {"swimmer": str(random_flat_dataset("swimmer", steps=20))}
+    cells = mismatch_cells(demos, ["light_swimmer"], ["bc", "sail"], [0], 128, 64,
+                           overrides={"ppo": {"target_kl": 0.02}, "kl_coef": 0.5})
+    bc, sail = cells
+    assert "ppo" not in bc.config and "kl_coef" not in bc.config and "iterations" not in bc.config
+    assert sail.config["ppo"] == {"target_kl": 0.02} and sail.config["kl_coef"] == 0.5
+    with pytest.raises(ConfigError, match="kl_coeff.*did you mean 'kl_coef'"):
+        mismatch_cells(demos, ["light_swimmer"], ["bc", "sail"], [0], 128, 64, overrides={"kl_coeff": 0.1})
+    config = {**bc.config, "updates": 5, "hidden": [16], "eval_episodes": 1}
     first = run_cell(Cell("bc", "bc", config, eval_episodes=1), tmp_path)
-    again = run_cell(Cell("bc", "bc", {**config, "ppo": {"target_kl": 0.02}, "iterations": 9}, eval_episodes=1),
-                     tmp_path)
-    assert again == first
+    assert run_cell(Cell("bc", "bc", config, eval_episodes=1), tmp_path) == first
     with pytest.raises(XmorphError, match=r"other settings: updates \(folder: 5, asked: 6\)"):
         run_cell(Cell("bc", "bc", {**config, "updates": 6}, eval_episodes=1), tmp_path)
 
@@ -297,7 +306,7 @@ def test_a_finished_adversarial_cell_asked_for_again_is_its_result(method, tmp_p
               "eval_episodes": 1, "value_warmup": 0}
     first = run_cell(Cell("cell", method, config, eval_episodes=1), tmp_path)
     assert run_cell(Cell("cell", method, config, eval_episodes=1), tmp_path) == first
-    with pytest.raises(XmorphError, match="other settings: method|other settings: bc_init"):
+    with pytest.raises(XmorphError, match="other settings: method"):
         run_cell(Cell("cell", "gail", config, eval_episodes=1), tmp_path)
     # extended by one iteration, it ends where a two-iteration run ends
     extended = run_cell(Cell("cell", method, {**config, "iterations": 2}, eval_episodes=1), tmp_path)

@@ -7,8 +7,8 @@ one line on stderr and exit code 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -16,20 +16,20 @@ from typing import Any
 import yaml
 
 import xmorph
-from xmorph.controller import (ControllerConfig, load_controller, path_following, reach_accuracy, ship,
-    train_controller)
+from xmorph.assets import EXPERTS_DIR
+from xmorph.config import list_presets, merge, parse_overrides
+from xmorph.controller import ControllerConfig, GoalController, path_following, reach_accuracy, ship
 from xmorph.demos import collect_demonstrations, save_minari
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy, plot_trajectories
 from xmorph.experts import make_expert
 from xmorph.experts.trained import evaluate_expert, load_expert_policy, train_expert
-from xmorph.maze import load_maze_dir
-from xmorph.morphology import load_morphology_dir
+from xmorph.maze import get_maze, load_maze_dir
+from xmorph.methods import METHODS, check_fields, for_method, method_class
+from xmorph.morphology import get_morphology, load_morphology_dir
 from xmorph.registry import read_yaml
-from xmorph.rl.policy import load_policy
-from xmorph.rl.ppo import PPOConfig, config_from_dict
+from xmorph.rl.policy import load_policy, load_policy_module
 from xmorph.runs import Run, default_run_name, latest_checkpoint
-from xmorph.sail.trainer import CROSS_BODY_SUBGOALS, SAILConfig, train
 from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
 
 RUNS_DIR = "runs"
@@ -43,38 +43,45 @@ def build_parser() -> argparse.ArgumentParser:
                         help="also load maze YAMLs from DIR (repeatable; or set $XMORPH_MAZE_PATH)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("train", help="train an imitator from an expert's demonstrations (SAIL)")
-    p.add_argument("--expert", default="point", help="the demonstrating morphology (default: point)")
-    p.add_argument("--imitator", default="ant", help="the imitating morphology (default: ant)")
-    p.add_argument("--maze", default="umaze", help="maze name (default: umaze)")
+    p = sub.add_parser("train", help="train an imitator from an expert's demonstrations (SAIL by default)",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--method", choices=sorted(m for m in METHODS if m != "controller"), default="sail",
+                   help="the method (ppo: plain PPO on the maze's dense reward, for --imitator)")
+    p.add_argument("--expert", default="point", help="the demonstrating morphology")
+    p.add_argument("--imitator", default="ant", help="the imitating morphology")
+    p.add_argument("--maze", default="umaze", help="maze name, or 'none' for the imitator's standard task")
     p.add_argument("--demos", default=None, help="a Minari dataset (folder or id); default: generate them")
-    p.add_argument("--num-demos", type=int, default=50, help="scripted demonstrations to generate (default: 50)")
+    p.add_argument("--num-demos", type=int, default=None,
+                   help="scripted demonstrations to generate (default: the config's, 50)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--iterations", type=int, default=None, help="SAIL iterations of 2048 steps (default: 100)")
+    p.add_argument("--iterations", type=int, default=None,
+                   help="PPO iterations of steps_per_iteration env steps (default: the config's, 100 for SAIL)")
+    p.add_argument("--config", default="auto", metavar="PRESET",
+                   help=f"SAIL's preset ({', '.join(list_presets())}; auto: picked from the pair)")
     p.add_argument("--name", default=None, help="run folder name under --runs-dir (default: generated)")
     p.add_argument("--runs-dir", default=RUNS_DIR)
     p.add_argument("--resume", metavar="RUN", default=None, help="continue a killed run from its last checkpoint")
     p.add_argument("--threads", type=int, default=None,
                    help="torch CPU threads (default: torch's; use 1 when runs share a machine)")
     p.add_argument("--controller", default=None,
-                   help="the imitator's goal-conditioned controller (default: the one shipped with it; if none "
-                        "is, one is trained first)")
-    p.add_argument("--controller-steps", type=int, default=2_000_000,
-                   help="env steps for training a controller when none is shipped (default: 2M)")
-    g = p.add_argument_group("ablations (paper Table 3 and Figure 5)")
+                   help="SAIL across bodies: the imitator's goal-conditioned controller (default: the one shipped "
+                        "with it; if none is, one is trained first)")
+    p.add_argument("--controller-steps", type=int, default=None,
+                   help="env steps for training a controller when none is shipped (default: the config's, 2M)")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="any config field, e.g. --set beta=0.01 or --set ppo.target_kl=0.02 (repeatable; YAML "
+                        "values)")
+    g = p.add_argument_group("SAIL's ablations (paper Table 3 and Figure 4)")
     g.add_argument("--predictor", choices=["vae", "mlp"], default=None,
-                   help="state predictor (default: vae; mlp across bodies, see CROSS_BODY_SUBGOALS)")
-    g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE (default: 0.05)")
-    g.add_argument("--sigma", type=float, default=None,
-                   help="std of the action prior (default: 0.1; 0.3 for a mismatch body)")
-    g.add_argument("--kl-coef", type=float, default=None,
-                   help="lambda, weight of the KL prior (default: 1; 0.1 for a mismatch body)")
-    g.add_argument("--lookahead", type=int, default=None, help="predict k steps ahead (default: 1)")
+                   help="state predictor (default: the preset's)")
+    g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE")
+    g.add_argument("--sigma", type=float, default=None, help="std of the action prior")
+    g.add_argument("--kl-coef", type=float, default=None, help="lambda, weight of the KL prior")
+    g.add_argument("--lookahead", type=int, default=None, help="predict k steps ahead")
     g.add_argument("--no-wasserstein", action="store_true", help="no Wasserstein reward")
     g.add_argument("--no-kl", action="store_true", help="no KL prior in the PPO objective")
     g.add_argument("--policy", choices=["auto", "mlp", "subgoal"], default=None,
-                   help="the policy: the paper's MLP pre-trained onto the prior, or (across bodies, the default) "
-                        "the controller steered at the subgoals")
+                   help="the paper's MLP pre-trained onto the prior, or the controller steered at the subgoals")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="success rate of a run, a checkpoint or a scripted policy")
@@ -130,7 +137,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = p.add_subparsers(dest="suite", required=True, metavar="SUITE")
     m = s.add_parser("mismatch", help="heavy/light/disabled ant and swimmer: SAIL, BC, GAIL, BC+GAIL, AIRL")
     m.add_argument("--out", default="runs/suite-mismatch", help="suite folder (rerun to resume)")
-    m.add_argument("--experts-dir", default="experts", help="holds <body>/expert.zip (xmorph expert train)")
+    m.add_argument("--experts-dir", default=str(EXPERTS_DIR),
+                   help="holds <body>/expert.zip (xmorph expert train); default: the experts xmorph ships")
     m.add_argument("--imitators", nargs="+", default=None,
                    help="default: the paper's six; or any body built on a standard one (`base: ant`, e.g. from "
                         "--morphology-dir), taught by that body's expert")
@@ -234,59 +242,51 @@ def _load_user_dirs(args: argparse.Namespace) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    cls = method_class(args.method)
     if args.resume:
-        metrics = train(SAILConfig(), args.resume, resume=True)
-        print(f"run {args.resume}: {_final_line(metrics)}")
+        model = cls().learn(run_dir=args.resume, resume=True)
+        print(f"run {args.resume}: {_final_line(model.run.metrics()[-1])}")
         return 0
-    for name in (args.expert, args.imitator):
-        xmorph.get_morphology(name)
-    xmorph.get_maze(args.maze)
-    controller = None
-    if args.expert != args.imitator:
-        if args.controller and not Path(args.controller).is_file():
-            raise XmorphError(f"--controller {args.controller}: no such file")
-        controller = args.controller or _shipped_controller(args.imitator)
-        if controller is None:
-            controller = _train_missing_controller(args)
-        print(f"using the {args.imitator} controller {controller}")
-    overrides = {"predictor": args.predictor, "beta": args.beta, "sigma": args.sigma, "kl_coef": args.kl_coef,
-                 "lookahead": args.lookahead, "iterations": args.iterations, "policy": args.policy}
-    across_bodies = CROSS_BODY_SUBGOALS if controller and args.lookahead is None else {}
-    config = SAILConfig(expert=args.expert, imitator=args.imitator, maze=args.maze, demos=args.demos,
-                        num_demos=args.num_demos, seed=args.seed, use_wasserstein=not args.no_wasserstein,
-                        use_kl=not args.no_kl, torch_threads=args.threads, controller=controller,
-                        **{**across_bodies, **{k: v for k, v in overrides.items() if v is not None}})
-    run_dir = Path(args.runs_dir) / (args.name or default_run_name("sail", args.expert, args.imitator, args.maze))
-    print(f"training {args.expert} -> {args.imitator} in {args.maze}; run folder {run_dir}")
-    metrics = train(config, run_dir)
-    print(f"run {run_dir}: {_final_line(metrics)}")
+    model = cls(train_fields(args))
+    cfg = model.config
+    run_dir = Path(args.runs_dir) / (args.name or default_run_name(*model.run_name_parts()))
+    print(f"training {args.method}: {args.expert} -> {args.imitator} in {args.maze}"
+          + (f" (preset {cfg.preset})" if hasattr(cfg, "preset") else "") + f"; run folder {run_dir}")
+    model.learn(run_dir=run_dir)
+    print(f"run {run_dir}: {_final_line(model.run.metrics()[-1])}")
     print(f"evaluate it with: xmorph evaluate {run_dir} --episodes 100")
     return 0
 
 
-def _train_missing_controller(args: argparse.Namespace) -> str:
-    """Cross-morphology SAIL needs the imitator's goal-conditioned controller: train one when none is shipped
-    (or resume the one a killed `xmorph train` left behind), and say so."""
-
-    run_dir = Path(args.runs_dir) / f"controller-{args.imitator}-s{args.seed}"
-    resume = (run_dir / "config.yaml").is_file()
-    print(f"no controller is shipped with {args.imitator!r}: {'resuming' if resume else 'training'} one "
-          f"({args.controller_steps} env steps) in {run_dir}; ship it for next time with `xmorph controller "
-          f"evaluate {run_dir} --ship <morphology folder>/{args.imitator}`")
-    cfg = ControllerConfig(morphology=args.imitator, steps=args.controller_steps, seed=args.seed,
-                           torch_threads=args.threads)
-    train_controller(cfg, run_dir, resume=resume)
-    return str(latest_checkpoint(run_dir))
-
-
-def _shipped_controller(morphology: str) -> str | None:
-    """The controller shipped beside a morphology's YAML, in <folder>/<name>/controller.pt, if any."""
-
-    morph = xmorph.get_morphology(morphology)
-    if morph.source.startswith("<"):
-        return None
-    path = Path(morph.source).parent / morph.name / "controller.pt"
-    return str(path) if path.is_file() else None
+def train_fields(args: argparse.Namespace) -> dict[str, Any]:
+    """The config fields an `xmorph train` command line sets (flags, then --set), for `args.method`."""
+    maze = None if args.maze.lower() == "none" else args.maze
+    get_morphology(args.expert)
+    get_morphology(args.imitator)
+    if maze is not None:
+        get_maze(maze)
+    if args.method == "ppo":
+        fields: dict[str, Any] = {"morphology": args.imitator, "maze": maze}
+    else:
+        fields = {"expert": args.expert, "imitator": args.imitator, "maze": maze, "demos": args.demos}
+    flags = {"seed": args.seed, "num_demos": args.num_demos, "iterations": args.iterations,
+             "torch_threads": args.threads}
+    if args.method == "sail":
+        flags.update(preset=args.config, controller=args.controller, controller_steps=args.controller_steps,
+                     predictor=args.predictor, beta=args.beta, sigma=args.sigma, kl_coef=args.kl_coef,
+                     lookahead=args.lookahead, policy=args.policy,
+                     use_wasserstein=False if args.no_wasserstein else None, use_kl=False if args.no_kl else None)
+    elif args.controller or args.config != "auto" or args.no_wasserstein or args.no_kl or any(
+            v is not None for v in (args.predictor, args.beta, args.sigma, args.kl_coef, args.lookahead)):
+        raise XmorphError(f"--config, --controller and the ablation flags are SAIL's, not {args.method}'s "
+                          "(use --set for its own fields)")
+    fields.update({k: v for k, v in flags.items() if v is not None})
+    if args.method == "sail" and args.lookahead is not None:  # a fixed lookahead, not one chosen from distance
+        fields["subgoal_cells"] = None
+    fields = for_method(args.method, fields)  # e.g. BC has no iterations
+    overrides = parse_overrides(args.set)
+    check_fields(overrides, [args.method])
+    return merge(fields, overrides)
 
 
 def _final_line(metrics: dict[str, Any]) -> str:
@@ -368,55 +368,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_suite(args: argparse.Namespace) -> int:
-    overrides = _key_values(args.set, "--set")
+    overrides = parse_overrides(args.set)
     table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
                                args.steps_per_iteration, args.num_demos, args.eval_episodes, args.address,
                                overrides, num_cpus=args.num_cpus)
     print((Path(args.out) / "mismatch.md").read_text().rstrip())
     print(f"wrote {Path(args.out) / 'mismatch.md'} and mismatch.json ({len(table['rows'])} rows)")
     return 0
-
-
-def _key_values(items: list[str], flag: str) -> dict[str, Any]:
-    """NAME=VALUE strings as a mapping, the values parsed as YAML (numbers, lists, booleans); a dotted NAME
-    (``ppo.target_kl``) sets a field of a nested config."""
-
-    out: dict[str, Any] = {}
-    for item in items:
-        if "=" not in item:
-            raise XmorphError(f"{flag} {item}: expected NAME=VALUE")
-        key, value = item.split("=", 1)
-        *parents, name = key.split(".")
-        node = out
-        for parent in parents:
-            node = node.setdefault(parent, {})
-            if not isinstance(node, dict):
-                raise XmorphError(f"{flag} {item}: {parent} is set to a value and also has fields")
-        node[name] = _yaml_value(value)
-    return out
-
-
-def _config_with(cls: type, fields: dict[str, Any], overrides: dict[str, Any]) -> Any:
-    """A run config from the command's `fields` and `--set` `overrides` (a partial ``ppo`` mapping sets only its
-    fields); a name the config does not have is an error, not silently dropped."""
-    import dataclasses
-
-
-    known = {f.name for f in dataclasses.fields(cls)}
-    for key, value in overrides.items():
-        names = {f.name for f in dataclasses.fields(PPOConfig)} if key == "ppo" else None
-        if key not in known or (names is not None and not (isinstance(value, dict) and set(value) <= names)):
-            raise XmorphError(f"--set {key}: not a field of {cls.__name__}; known: {', '.join(sorted(known))} "
-                              f"(ppo.FIELD for {', '.join(f.name for f in dataclasses.fields(PPOConfig))})")
-    return config_from_dict(cls, {**fields, **overrides})
-
-
-def _yaml_value(text: str) -> Any:
-    """`text` parsed as YAML, except that a number YAML 1.1 leaves a string (``1e-4``, no dot) is a float."""
-    value = yaml.safe_load(text)
-    if isinstance(value, str) and re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+", value.strip()):
-        return float(value)
-    return value
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -436,7 +394,7 @@ def cmd_expert(args: argparse.Namespace) -> int:
         info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
                             checkpoint_every=args.checkpoint_every, resume=args.resume,
                             normalize_observations=args.normalize_observations, init_from=args.init_from,
-                            **_key_values(args.hyper, "--hyper"))
+                            **parse_overrides(args.hyper, "--hyper"))
         print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
         print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
         return 0
@@ -445,12 +403,9 @@ def cmd_expert(args: argparse.Namespace) -> int:
 
 
 def cmd_controller(args: argparse.Namespace) -> int:
-    import dataclasses
-
-
     if args.action == "train":
         if args.resume:
-            train_controller(ControllerConfig(), args.resume, resume=True)
+            GoalController().learn(run_dir=args.resume, resume=True)
             return 0
         xmorph.get_morphology(args.morphology)
         xmorph.get_maze(args.maze)
@@ -459,7 +414,7 @@ def cmd_controller(args: argparse.Namespace) -> int:
         cfg = _controller_config(args)
         run_dir = Path(args.runs_dir) / (args.name or default_run_name("controller", args.morphology))
         print(f"training the {args.morphology} controller for {args.steps} steps; run folder {run_dir}")
-        train_controller(cfg, run_dir)
+        GoalController(cfg).learn(run_dir=run_dir)
         print(f"evaluate it with: xmorph controller evaluate {run_dir}")
         return 0
     path = Path(args.path)
@@ -468,8 +423,8 @@ def cmd_controller(args: argparse.Namespace) -> int:
         path = latest_checkpoint(run_dir)
         if path is None:
             raise XmorphError(f"{run_dir} has no checkpoint")
-    policy = load_controller(path)
-    cfg = (ControllerConfig.from_dict(Run(run_dir, resume=True, tensorboard=False).config)
+    policy = load_policy_module(path)
+    cfg = (ControllerConfig.from_dict(Run(run_dir, resume=True, tensorboard=False).config, strict=False)
            if run_dir is not None and (run_dir / "config.yaml").is_file() else ControllerConfig())
     if args.gain is not None:
         if args.gain <= 0:
@@ -500,30 +455,28 @@ def cmd_controller(args: argparse.Namespace) -> int:
     return 0
 
 
-def _controller_config(args: argparse.Namespace):
-    """The ControllerConfig an `xmorph controller train` command line asks for."""
-
+def _controller_config(args: argparse.Namespace) -> ControllerConfig:
+    """The ControllerConfig an `xmorph controller train` command line asks for (`--steps` env steps in all)."""
     fields = {name: getattr(args, name) for name in _CONTROLLER_FLAGS}
-    return _config_with(ControllerConfig, {**fields, "torch_threads": args.threads}, _key_values(args.set, "--set"))
+    cfg = ControllerConfig.from_dict(merge({**fields, "torch_threads": args.threads}, parse_overrides(args.set)))
+    return cfg.replace(iterations=max(1, args.steps // cfg.steps_per_iteration))
 
 
-_CONTROLLER_FLAGS = ("morphology", "steps", "seed", "maze", "task", "init_from", "subgoal_min", "subgoal_max",
+_CONTROLLER_FLAGS = ("morphology", "seed", "maze", "task", "init_from", "subgoal_min", "subgoal_max",
                      "min_log_std", "reach_radius", "ctrl_cost", "flip_penalty")
 
 
 def _controller_command(cfg) -> str:
     """The `xmorph controller train` command line that reproduces a controller config: a flag for each field
     off its default that has one, ``--set`` for the rest (PPO settings included)."""
-    import dataclasses
-
-
     default = ControllerConfig()
-    cmd = f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.steps} --seed {cfg.seed}"
-    for name in _CONTROLLER_FLAGS[3:]:  # morphology, steps and seed are always given
+    cmd = (f"xmorph controller train --morphology {cfg.morphology} --steps {cfg.iterations * cfg.steps_per_iteration}"
+           f" --seed {cfg.seed}")
+    for name in _CONTROLLER_FLAGS[2:]:  # morphology and seed are always given
         if getattr(cfg, name) != getattr(default, name):
             cmd += f" --{name.replace('_', '-')} {getattr(cfg, name)}"
     for field in dataclasses.fields(cfg):
-        if field.name in _CONTROLLER_FLAGS or field.name in ("torch_threads", "ppo"):
+        if field.name in _CONTROLLER_FLAGS or field.name in ("torch_threads", "ppo", "iterations"):
             continue
         if getattr(cfg, field.name) != getattr(default, field.name):
             cmd += f" --set {field.name}={getattr(cfg, field.name)}"

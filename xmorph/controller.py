@@ -5,7 +5,7 @@ model from, so the imitator learns, from its own experience only, to reach subgo
 belongs to the morphology, not to a maze: it is trained once (in an open arena, then among walls) and reused in
 every maze.
 
-Recipe: PPO (xmorph's, without a prior; `xmorph.rl`) in the `arena` maze on `SubgoalTask`: a random subgoal 0.25
+Recipe: PPO (xmorph's, without a prior; `GoalController`) in the `arena` maze on `SubgoalTask`: a random subgoal 0.25
 to 1 cell away in a random direction; reward = progress towards it (cells) times `progress_scale`, a bonus when it is
 reached (and a new subgoal is drawn from there), a small bonus per upright step, a small control cost, and a
 penalty when the body flips, which also ends the episode. The policy sees the body's observation and the
@@ -24,19 +24,20 @@ import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 import torch
 
 from xmorph.errors import XmorphError
-from xmorph.rl.policy import GaussianMLPPolicy, load_policy_module, save_policy
 from xmorph.goals import relative_goal_obs
+from xmorph.morphology import get_morphology
 from xmorph.registration import make_maze_env
-from xmorph.rl.env_reward import fit_inputs_on_random_policy, train_on_env_reward
-from xmorph.runs import Run
-from xmorph.rl.ppo import ActorCritic, PPOConfig, RunConfig
+from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig, fit_inputs_on_random_policy
+from xmorph.rl.policy import GaussianMLPPolicy, load_policy_module, save_policy
+from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig
+from xmorph.rl.rollout import Rollout
 
 
 class SubgoalTask(gym.Wrapper):
@@ -216,50 +217,54 @@ class PathTask(gym.Wrapper):
 
 
 @dataclass
-class ControllerConfig(RunConfig):
+class ControllerConfig(OnPolicyConfig):
+    """A goal-conditioned controller's training: the task (`SubgoalTask` or `PathTask`), its reward, PPO."""
+
     morphology: str = "ant"
+    """The body the controller drives."""
     maze: str = "arena"
-    steps: int = 2_000_000
+    """Where subgoals are drawn (in line of sight, on free floor): the open arena, or a maze with walls."""
+    iterations: int = 488
+    """PPO iterations (488 x 4096 steps: 2M env steps)."""
     steps_per_iteration: int = 4096
-    seed: int = 0
     subgoal_min: float = 0.25
+    """Nearest subgoal, cells."""
     subgoal_max: float = 1.0
+    """Farthest subgoal, cells."""
     reach_radius: float = 0.15
+    """A subgoal counts as reached within this many cells."""
     progress_scale: float = 10.0
+    """Reward per cell of progress towards the subgoal (or along the path)."""
     reach_bonus: float = 1.0
+    """Reward for reaching a subgoal (the end of a path)."""
     ctrl_cost: float = 0.01
+    """Control cost per step, times |a|^2."""
     flip_penalty: float = 2.0
+    """Penalty when the body flips, which also ends the episode."""
     alive_bonus: float = 0.05
-    """Per step upright: without it a body paying control costs would rather flip and end the episode."""
+    """Reward per step upright: without it a body paying control costs would rather flip and end the episode."""
     task: str = "reach"
-    """'reach' (`SubgoalTask`: subgoals to reach, then a new one) or 'path' (`PathTask`: a subgoal kept
-    `ahead_min`..`ahead_max` cells ahead along a path of `segment_min`..`segment_max`-cell segments turning up
-    to `turn_max` degrees; the other fields of the reward are shared)."""
+    """'reach' (`SubgoalTask`: subgoals to reach, one after another) or 'path' (`PathTask`: a subgoal kept
+    `ahead_min`..`ahead_max` cells ahead along a path with turns, as SAIL's subgoals are)."""
     ahead_min: float = 0.35
     ahead_max: float = 0.5
     segment_min: float = 0.5
     segment_max: float = 1.5
     turn_max: float = 90.0
     path_cells: float | None = None
-    """Paths end (after half to 1.5 times this many cells) and their end is to be reached, as SAIL's goal;
-    None: endless paths."""
+    """Paths end after half to 1.5 times this many cells and their end is to be reached; None: endless."""
     hidden: tuple[int, ...] = (256, 256)
     init_log_std: float = -0.5
-    min_log_std: float | None = None
-    """Floor of the policy's log-std: without one PPO shrinks the std until exploration stops (the first ant
-    controller's std fell from 0.6 to 0.02 and its reach rate stopped improving after 1.5M steps)."""
+    """The policy's initial log-std."""
     init_from: str | None = None
-    """A controller run's checkpoint (or a saved controller) to start from: refine a shipped controller on a
-    new task setting instead of learning to walk again. A run checkpoint brings its env-step count along; a
-    saved controller (controller.pt) does not, so add the steps in its controller.json when reporting a total."""
+    """A controller run's checkpoint (or a saved controller.pt) to start from instead of learning to walk again."""
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
     eval_every: int = 20
     eval_episodes: int = 30
-    checkpoint_every: int = 10
-    torch_threads: int | None = None
 
 
-def make_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
+def make_controller_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
+    """The controller's training task: the maze env in its continuing form, wrapped in `SubgoalTask` or `PathTask`."""
     env = make_maze_env(cfg.morphology, cfg.maze, continuing_task=True)
     if cfg.task == "path":
         return PathTask(env, cfg.ahead_min, cfg.ahead_max, cfg.segment_min, cfg.segment_max, cfg.turn_max,
@@ -274,7 +279,7 @@ def make_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
 def reach_accuracy(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: int = 50, distance: float = 1.0,
                    max_steps: int = 100, seed: int = 10_000) -> dict[str, float]:
     """Fraction of subgoals `distance` cells away reached (within `reach_radius`) in `max_steps` steps."""
-    env = make_task(dataclasses.replace(cfg, subgoal_min=distance, subgoal_max=distance))
+    env = make_controller_task(dataclasses.replace(cfg, subgoal_min=distance, subgoal_max=distance))
     reached, steps, flips, final = 0, [], 0, []
     act = policy.frozen_act()
     for k in range(episodes):
@@ -300,7 +305,7 @@ def path_following(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: i
                    ahead: float = 0.45, seed: int = 20_000) -> dict[str, float]:
     """Long walks along `PathTask`'s random paths with the subgoal `ahead` cells ahead (what SAIL's subgoals
     ask): the fraction of walks that end in a fall, and the speed along the path (cells per step)."""
-    env = make_task(dataclasses.replace(cfg, task="path", ahead_min=ahead, ahead_max=ahead, path_cells=None))
+    env = make_controller_task(dataclasses.replace(cfg, task="path", ahead_min=ahead, ahead_max=ahead, path_cells=None))
     falls, speeds = 0, []
     act = policy.frozen_act()
     for k in range(episodes):
@@ -318,40 +323,56 @@ def path_following(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: i
             "ahead_cells": ahead, "turn_max": cfg.turn_max, "maze": cfg.maze}
 
 
-def train_controller(cfg: ControllerConfig, run_dir: str | Path, resume: bool = False,
-                     progress: bool = True) -> GaussianMLPPolicy:
-    """PPO on `SubgoalTask`; checkpoints in `run_dir`, resumable. Returns the trained policy."""
-    run = Run(run_dir, cfg.to_dict(), resume=resume)
-    if resume:
-        cfg = ControllerConfig.from_dict(run.config)
-    if cfg.torch_threads:
-        torch.set_num_threads(cfg.torch_threads)
-    torch.manual_seed(cfg.seed)
-    env = make_task(cfg)
-    cell = env.cell
-    obs_dim = env.observation_space["observation"].shape[0] + 2
-    act_dim = env.action_space.shape[0]
-    ac = ActorCritic(obs_dim, act_dim, hidden=cfg.hidden, cell_size=cell, init_log_std=cfg.init_log_std,
-                     goal_input="relative")
-    inputs_of = lambda o: relative_goal_obs(o, cell)  # noqa: E731
+class GoalController(OnPolicyAlgorithm):
+    """PPO on `SubgoalTask` or `PathTask`: a body learns, from its own experience only, to walk to nearby
+    points of the goal space. ``GoalController(morphology="ant").learn(2_000_000)``."""
 
-    def start() -> None:
-        if cfg.init_from:
-            _warm_start(ac, cfg.init_from)
+    config_class: ClassVar[type[ControllerConfig]] = ControllerConfig
+    name: ClassVar[str] = "controller"
+    label: ClassVar[str] = "controller"
+    config: ControllerConfig
+
+    def run_name_parts(self) -> list[str]:
+        return [self.name, self.config.morphology]
+
+    def _setup(self) -> None:
+        cfg = self.config
+        if cfg.ppo.average_decay:
+            raise XmorphError("ppo.average_decay is for the imitation methods; a controller deploys its last policy")
+        self.postfix = "fall_rate" if cfg.task == "path" else "reach_rate"
+        self.env = make_controller_task(cfg)
+        cell = self.env.cell
+        obs_dim = self.env.observation_space["observation"].shape[0] + 2
+        self.ac = ActorCritic(obs_dim, self.env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
+                              init_log_std=cfg.init_log_std, goal_input="relative")
+        self.inputs = lambda obs: relative_goal_obs(obs, cell)
+        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.deployed = PolicyAverage(self.ac.policy, 0.0)
+
+    def _pretrain(self) -> None:
+        if self.config.init_from:
+            _warm_start(self.ac, self.config.init_from)
         else:
-            fit_inputs_on_random_policy(env, ac, inputs_of, cfg.seed)
+            fit_inputs_on_random_policy(self.env, self.ac, self.inputs, self.config.seed)
 
-    def rollout_metrics(r) -> dict[str, float]:
-        return {"flips_per_episode": float(r.terminated.sum()) / max(int(r.episode_end.sum()), 1),
-                "policy_std": float(ac.policy.log_std.exp().mean().detach())}
+    def _rollout_metrics(self, rollout: Rollout) -> dict[str, float]:
+        return {"flips_per_episode": float(rollout.terminated.sum()) / max(int(rollout.episode_end.sum()), 1),
+                "policy_std": float(self.ac.policy.log_std.exp().mean().detach())}
 
-    train_on_env_reward(run, cfg, env, ac, inputs_of, resume=resume, start=start,
-                        evaluate=lambda: evaluation(ac.policy, cfg), label=f"{cfg.morphology} controller",
-                        postfix="fall_rate" if cfg.task == "path" else "reach_rate",
-                        rollout_metrics=rollout_metrics, progress=progress)
-    run.close()
-    env.close()
-    return ac.policy
+    def evaluate(self, policy: torch.nn.Module | None = None, episodes: int | None = None) -> dict[str, Any]:
+        return evaluation(self.deployed.policy if policy is None else policy, self.config)
+
+    def _close(self) -> None:
+        self.env.close()
+
+
+def shipped_controller(morphology: str) -> Path | None:
+    """The controller shipped beside a morphology's YAML, ``<folder>/<name>/controller.pt``, if any."""
+    morph = get_morphology(morphology)
+    if morph.source.startswith("<"):
+        return None
+    path = Path(morph.source).parent / morph.name / "controller.pt"
+    return path if path.is_file() else None
 
 
 def evaluation(policy: GaussianMLPPolicy, cfg: ControllerConfig) -> dict[str, float]:
@@ -378,7 +399,3 @@ def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, i
     path = save_policy(policy, folder / "controller.pt")
     (folder / "controller.json").write_text(json.dumps({"config": cfg.to_dict(), **info}, indent=2) + "\n")
     return path
-
-
-def load_controller(path: str | Path) -> GaussianMLPPolicy:
-    return load_policy_module(path)

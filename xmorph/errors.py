@@ -25,6 +25,9 @@ class UnknownNameError(XmorphError, KeyError):
     def __str__(self) -> str:  # KeyError would otherwise quote the message
         return self.args[0]
 
+    def __reduce__(self):  # pickled by its own arguments, so that a Ray worker's error reaches the driver
+        return XmorphError, (self.args[0],)
+
 
 class SpecError(XmorphError, ValueError):
     """A morphology or maze specification that is malformed; names the file and the field."""
@@ -32,3 +35,6 @@ class SpecError(XmorphError, ValueError):
     def __init__(self, source: str, field: str, problem: str):
         self.source, self.field = source, field
         super().__init__(f"{source}: field '{field}': {problem}")
+
+    def __reduce__(self):
+        return XmorphError, (self.args[0],)

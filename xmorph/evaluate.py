@@ -65,7 +65,10 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
     """Run `episodes` episodes seeded ``seed, seed+1, ...`` and summarise them.
 
     Evaluation seeds default to 10 000 and up so that they do not coincide with demonstration seeds (0 and up).
+    `policy` is ``policy(obs) -> action``, or a model (`xmorph.SAIL`, ...) whose deployed policy is run.
     """
+    if hasattr(policy, "actor"):  # a model: act on frozen weights
+        policy = policy.actor()
     trajectories: list[Trajectory] = []
     returns, lengths, to_goal, cell, flips = [], [], [], [], []
     for k in tqdm(range(episodes), desc="evaluate", unit="ep", disable=not progress, leave=False):

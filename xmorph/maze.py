@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from xmorph.assets import MAZES_DIR
 from xmorph.errors import SpecError
 from xmorph.registry import SpecRegistry, read_yaml
 
-BUILTIN_DIR = Path(__file__).resolve().parent.parent / "mazes"
 PATH_ENV_VAR = "XMORPH_MAZE_PATH"
 
 Cell = tuple[int, int]  # (row i, column j)
@@ -133,7 +133,7 @@ def _load_dir(directory: Path) -> None:
     load_maze_dir(directory)
 
 
-REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", BUILTIN_DIR, PATH_ENV_VAR, _load_dir)
+REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", MAZES_DIR, PATH_ENV_VAR, _load_dir)
 
 
 def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = None, /, **fields: Any) -> Maze:
@@ -149,10 +149,12 @@ def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = No
 
 
 def get_maze(name: str | Maze) -> Maze:
+    """The registered maze `name` (a `Maze` is returned as it is); an unknown name raises, listing the known."""
     return name if isinstance(name, Maze) else REGISTRY.get(name)
 
 
 def list_mazes() -> list[str]:
+    """The names of every registered maze, sorted."""
     return REGISTRY.names()
 
 

@@ -38,11 +38,11 @@ import mujoco
 import numpy as np
 from dm_control import mjcf
 
+from xmorph.assets import MORPHOLOGIES_DIR
 from xmorph.errors import SpecError, UnknownNameError, XmorphError
 from xmorph.registry import SpecRegistry, read_yaml
 
 #: The built-in morphology folder of this repository (an editable install keeps it next to the package).
-BUILTIN_DIR = Path(__file__).resolve().parent.parent / "morphologies"
 #: Extra folders to load, separated by os.pathsep.
 PATH_ENV_VAR = "XMORPH_MORPHOLOGY_PATH"
 
@@ -202,7 +202,7 @@ def _load_dir(directory: Path) -> None:
     load_morphology_dir(directory)
 
 
-REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", BUILTIN_DIR, PATH_ENV_VAR, _load_dir)
+REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", MORPHOLOGIES_DIR, PATH_ENV_VAR, _load_dir)
 
 
 def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike | None = None, /,
@@ -223,10 +223,12 @@ def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike
 
 
 def get_morphology(name: str | Morphology) -> Morphology:
+    """The registered morphology `name` (a `Morphology` is returned as it is); an unknown name raises."""
     return name if isinstance(name, Morphology) else REGISTRY.get(name)
 
 
 def list_morphologies() -> list[str]:
+    """The names of every registered morphology, sorted."""
     return REGISTRY.names()
 
 

@@ -24,6 +24,7 @@ def title(name: str) -> str:
 
 
 def env_id(morphology: str, maze: str) -> str:
+    """The Gymnasium id of a (morphology, maze) pair, e.g. ``xmorph/AntMaze-UMaze-v0``."""
     return f"xmorph/{title(morphology)}Maze-{get_maze(maze).title}-v0"
 
 

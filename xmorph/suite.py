@@ -11,7 +11,7 @@ success rate (mazes).
 
 The mismatch suite (the paper's appendix, Tables 4-5): every imitator in `MISMATCH` against the expert of its
 standard body, with SAIL, BC, GAIL, BC-initialised GAIL and AIRL on the same demonstrations (recorded once per
-expert from `experts/<body>/expert.zip`, see `xmorph expert train`). A user's body built on a standard one
+expert from the shipped `<body>/expert.zip`, see `xmorph expert train`). A user's body built on a standard one
 (`base: ant` in its YAML, any depth) joins the suite the same way, against the expert of the body at the root of
 its bases (`expert_body`).
 """
@@ -26,31 +26,28 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 import yaml
 
-from xmorph.baselines.adversarial import AdversarialConfig, train_adversarial
-from xmorph.baselines.bc import BCConfig, behavioural_cloning
+from xmorph.assets import EXPERTS_DIR, REFERENCE_DIR
 from xmorph.demos import collect_demonstrations, save_minari
 from xmorph.errors import XmorphError
 from xmorph.experts.trained import load_expert_policy
 from xmorph.maze import PATH_ENV_VAR as MAZE_PATH, REGISTRY as MAZES
-from xmorph.morphology import PATH_ENV_VAR as MORPHOLOGY_PATH, REGISTRY, REGISTRY as MORPHOLOGIES, get_morphology
+from xmorph.methods import check_fields, config_fields, for_method, method_class
+from xmorph.morphology import PATH_ENV_VAR as MORPHOLOGY_PATH, REGISTRY as MORPHOLOGIES, get_morphology
 from xmorph.registration import make_task_env
-from xmorph.rl.policy import load_policy, save_policy
-from xmorph.rl.ppo import ActorCritic, PPOConfig
+from xmorph.registry import read_yaml
+from xmorph.rl.ppo import PPOConfig
 from xmorph.runs import atomic_write_text
-from xmorph.sail.trainer import SAILConfig, train
-from xmorph.tasks import expert_demonstrations, make_task
+from xmorph.tasks import make_task
 
-MISMATCH = {"disabled_ant": "ant", "heavy_ant": "ant", "light_ant": "ant",
-            "disabled_swimmer": "swimmer", "heavy_swimmer": "swimmer", "light_swimmer": "swimmer"}
-#: The paper's SAIL returns and expert returns (appendix Tables 4-5).
-PAPER = {"disabled_ant": (3305.71, 6190.90), "heavy_ant": (5608.47, 6190.90), "light_ant": (4335.46, 6190.90),
-         "disabled_swimmer": (287.71, 332.88), "heavy_swimmer": (286.4, 332.88),
-         "light_swimmer": (342.61, 332.88)}
-METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
-#: The config fields a BC cell reads (`_behavioural_cloning`); a suite's other `--set` fields do not concern it.
-BC_FIELDS = ("expert", "imitator", "maze", "demos", "num_demos", "demo_noise", "seed", "hidden", "updates")
+_REFERENCE = read_yaml(REFERENCE_DIR / "mismatch.yaml")["bodies"]
+MISMATCH = {body: row["expert"] for body, row in _REFERENCE.items()}
+"""The paper's mismatch bodies and the standard body whose expert teaches each."""
+PAPER = {body: (row["sail"], row["expert_return"]) for body, row in _REFERENCE.items()}
+"""The paper's SAIL return and expert return for each (appendix, Tables 4-5)."""
+MISMATCH_METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
 
 
 def expert_body(imitator: str) -> str:
@@ -58,7 +55,6 @@ def expert_body(imitator: str) -> str:
     of the imitator's `base` chain (a registered morphology built on ant, swimmer, ...)."""
     if imitator in MISMATCH:
         return MISMATCH[imitator]
-
     body = get_morphology(imitator)
     while body.base:
         body = get_morphology(body.base)
@@ -73,42 +69,26 @@ class Cell:
     name: str
     """Its run folder under the suite folder."""
     method: str
+    """A name of `xmorph.methods.METHODS`."""
     config: dict[str, Any] = field(default_factory=dict)
-    """Fields of the method's config (`SAILConfig`, `AdversarialConfig`; for BC: expert, imitator, maze, demos,
-    seed, updates)."""
+    """Fields of the method's config."""
     eval_episodes: int = 20
 
 
 def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     """Train and evaluate one cell into root/<name>/ (or return its result.json if it is done)."""
-    import torch
-
     torch.set_num_threads(1)  # one CPU per cell: torch's spinning threads would fight the other cells
     run_dir = Path(root) / cell.name
     done = run_dir / "result.json"
-    if cell.method not in METHODS:
-        raise XmorphError(f"unknown method {cell.method!r}; known: {', '.join(METHODS)}")
     _reconcile(cell, run_dir)
-    resume = (run_dir / "config.yaml").is_file()
     if done.is_file():
         return json.loads(done.read_text())
-    if cell.method == "sail":
-
-        cfg = SAILConfig.from_dict({**cell.config, "torch_threads": 1})
-        train(cfg, run_dir, resume=resume, progress=False)
-        policy, task_args = _final_policy(run_dir), (cfg.imitator, cfg.maze)
-    elif cell.method == "bc":
-        policy, task_args = _behavioural_cloning(cell.config, run_dir), (cell.config["imitator"],
-                                                                         cell.config.get("maze"))
-    else:
-
-        cfg = _adversarial_config(cell)
-        train_adversarial(cfg, run_dir, resume=resume, progress=False)
-        policy, task_args = _final_policy(run_dir), (cfg.imitator, cfg.maze)
-
-    task = make_task(*task_args)
+    model = _model(cell)
+    model.learn(run_dir=run_dir, resume=(run_dir / "config.yaml").is_file(), progress=False)
+    cfg = model.config
+    task = make_task(cfg.imitator, cfg.maze)
     try:
-        evaluation = task.evaluate(policy, cell.eval_episodes)
+        evaluation = task.evaluate(model.actor(), cell.eval_episodes)
     finally:
         task.close()
     result = {"name": cell.name, "method": cell.method, "config": cell.config, "evaluation": evaluation}
@@ -117,21 +97,12 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     return result
 
 
-def _resolved_config(cell: Cell) -> dict[str, Any]:
-    """The cell's config with every default filled in, as its run folder's config.yaml holds it."""
-    if cell.method == "sail":
-
-        return SAILConfig.from_dict(cell.config).resolved().to_dict()
-    if cell.method == "bc":
-        return dict(cell.config)
-    return _adversarial_config(cell).to_dict()
-
-
-def _adversarial_config(cell: Cell):
-    """The `AdversarialConfig` of a GAIL, BC-initialised GAIL or AIRL cell."""
-
-    method, bc_init = {"gail": ("gail", False), "bc_gail": ("gail", True), "airl": ("airl", False)}[cell.method]
-    return AdversarialConfig.from_dict({**cell.config, "method": method, "bc_init": bc_init, "torch_threads": 1})
+def _model(cell: Cell):
+    """The cell's model, its config from the cell's fields (one torch thread)."""
+    values = dict(cell.config)
+    if "torch_threads" in config_fields(cell.method):
+        values["torch_threads"] = 1
+    return method_class(cell.method)(values)
 
 
 def _reconcile(cell: Cell, run_dir: Path) -> None:
@@ -145,24 +116,20 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
     training resumes from its last checkpoint, which gives what a run of the larger budget from scratch gives
     (each iteration draws its randomness from the seed and its index alone). A smaller one is refused."""
     done = run_dir / "result.json"
-    if cell.method == "bc":
-        if not done.is_file():
-            return
-        saved = json.loads(done.read_text())["config"]
-    elif (run_dir / "config.yaml").is_file():
-        saved = yaml.safe_load((run_dir / "config.yaml").read_text())
-    else:
+    if not (run_dir / "config.yaml").is_file():
         return
-    wanted = _resolved_config(cell)
+    saved = yaml.safe_load((run_dir / "config.yaml").read_text())
+    wanted = _model(cell).config_record()
     differ = []
     # every setting the folder recorded, so that a default changed by a newer xmorph is caught too; a field the
-    # folder lacks (added since) is not compared; the lookahead is chosen from the data when subgoal_cells is set
+    # folder lacks (added since) is not compared; what a run resolves from its data is not compared either
     skip = {"iterations", "torch_threads"} | ({"lookahead"} if wanted.get("subgoal_cells") else set())
+    if wanted.get("controller") == "auto":
+        skip.add("controller")
     for key, value in wanted.items():
-        if key in skip or key not in saved or (cell.method == "bc" and key not in BC_FIELDS):
+        if key in skip or key not in saved:
             continue
         if key == "ppo":  # a PPO field the folder lacks (added since) ran at its default, as old versions did
-
             ran = {**asdict(PPOConfig()), **saved["ppo"]}
             differ += [f"ppo.{k}" for k in value if k in ran and value[k] != ran[k]]
         elif key == "demos" and value and saved[key]:
@@ -174,7 +141,7 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
         shown = ", ".join(f"{k} (folder: {_lookup(saved, k)!r}, asked: {_lookup(wanted, k)!r})" for k in differ)
         raise XmorphError(f"cell {cell.name} in {run_dir.parent} was run with other settings: {shown}; use another "
                           "suite folder, or delete the cell's folder to run it again")
-    if cell.method == "bc" or "iterations" not in cell.config:
+    if "iterations" not in wanted or "iterations" not in saved:
         return
     before, after = int(saved["iterations"]), int(wanted["iterations"])
     if after < before:
@@ -191,26 +158,6 @@ def _reconcile(cell: Cell, run_dir: Path) -> None:
 def _lookup(config: dict[str, Any], dotted: str) -> Any:
     head, _, rest = dotted.partition(".")
     return _lookup(config.get(head, {}), rest) if rest else config.get(head)
-
-
-def _final_policy(run_dir: Path):
-    return load_policy(run_dir)
-
-
-def _behavioural_cloning(config: dict[str, Any], run_dir: Path):
-    import torch
-
-
-    task = make_task(config["imitator"], config.get("maze"))
-    demos = expert_demonstrations(config["expert"], config["imitator"], config.get("maze"), config.get("demos"),
-                                  config.get("num_demos", 50), config.get("demo_noise", 0.1), config.get("seed", 0))
-    torch.manual_seed(config.get("seed", 0))  # the policy's initial weights too: a BC cell gives one result
-    ac = ActorCritic(task.obs_dim, task.act_dim, hidden=tuple(config.get("hidden", (256, 256, 256))),
-                     cell_size=task.cell_size, goal_input=task.goal_input)
-    behavioural_cloning(demos, ac, BCConfig(updates=config.get("updates", 5000), seed=config.get("seed", 0)))
-    task.close()
-    save_policy(ac.policy, run_dir / "checkpoints" / "latest.pt")
-    return ac.policy.frozen_act()
 
 
 def _user_spec_paths() -> dict[str, str]:
@@ -230,10 +177,10 @@ def _user_spec_paths() -> dict[str, str]:
 def _refuse_bodies_workers_cannot_see(cells: list[Cell]) -> None:
     """A body registered by a Python call lives in this process only: a cell on a Ray worker would not find it."""
 
-    REGISTRY.ensure_loaded()
+    MORPHOLOGIES.ensure_loaded()
     for cell in cells:
         for key in ("expert", "imitator"):
-            body = REGISTRY.specs.get(cell.config.get(key))
+            body = MORPHOLOGIES.specs.get(cell.config.get(key))
             if body is not None and body.source.startswith("<"):
                 raise XmorphError(f"{body.name!r} was registered by a Python call, which the suite's Ray workers do "
                                   "not see: put its YAML in a folder and pass --morphology-dir (or "
@@ -248,8 +195,7 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
     _refuse_bodies_workers_cannot_see(cells)
     Path(root).mkdir(parents=True, exist_ok=True)
     for cell in cells:  # a changed setting is refused before anything runs (each task checks again)
-        if cell.method in METHODS:
-            _reconcile(cell, Path(root) / cell.name)
+        _reconcile(cell, Path(root) / cell.name)
     started = not ray.is_initialized()
     if started:
         runtime_env = {"env_vars": _user_spec_paths()}
@@ -287,16 +233,16 @@ def mismatch_cells(demos: dict[str, str], imitators: list[str], methods: list[st
                    steps: int, steps_per_iteration: int = 2048, eval_episodes: int = 20,
                    overrides: dict[str, Any] | None = None) -> list[Cell]:
     """Cells for every (imitator, method, seed); `demos[expert]` is the expert's Minari dataset; `overrides`
-    are config fields set in every cell (a field a method does not have is ignored by it)."""
+    are config fields set in every cell whose method has them (a field no method has is an error)."""
+    overrides = overrides or {}
+    check_fields(overrides, methods)
     iterations = max(1, steps // steps_per_iteration)
     cells = []
     for imitator, method, seed in itertools.product(imitators, methods, seeds):
         expert = expert_body(imitator)
-        base = {"expert": expert, "imitator": imitator, "maze": None, "demos": demos[expert], "seed": seed}
-        if method != "bc":
-            base.update(iterations=iterations, steps_per_iteration=steps_per_iteration)
-        base.update(overrides or {})
-        cells.append(Cell(f"{imitator}-{method}-s{seed}", method, base, eval_episodes))
+        base = {"expert": expert, "imitator": imitator, "maze": None, "demos": demos[expert], "seed": seed,
+                "iterations": iterations, "steps_per_iteration": steps_per_iteration, **overrides}
+        cells.append(Cell(f"{imitator}-{method}-s{seed}", method, for_method(method, base), eval_episodes))
     return cells
 
 
@@ -364,7 +310,7 @@ def expert_as_is(expert_zip: str | Path, imitator: str, episodes: int, cache: Pa
     return evaluation["mean_return"]
 
 
-def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imitators: list[str] | None = None,
+def run_mismatch_suite(out: str | Path, experts_dir: str | Path = EXPERTS_DIR, imitators: list[str] | None = None,
                        methods: list[str] | None = None, seeds: list[int] | None = None, steps: int = 300_000,
                        steps_per_iteration: int = 2048, num_demos: int = 20, eval_episodes: int = 20,
                        address: str | None = None, overrides: dict[str, Any] | None = None,
@@ -374,7 +320,7 @@ def run_mismatch_suite(out: str | Path, experts_dir: str | Path = "experts", imi
 
     out = Path(out)
     imitators = imitators or list(MISMATCH)
-    methods, seeds = methods or list(METHODS), seeds or [0]
+    methods, seeds = methods or list(MISMATCH_METHODS), seeds or [0]
     demos, expert_returns = {}, {}
     for expert in sorted({expert_body(i) for i in imitators}):
         zip_path = Path(experts_dir) / expert / "expert.zip"
@@ -409,7 +355,9 @@ def sweep_cells(spec: dict[str, Any]) -> list[Cell]:
     """Cells from a sweep YAML: ``method`` (default sail), ``base`` (config fields), ``grid`` (field -> list of
     values, every combination), ``seeds`` (list), ``eval_episodes``."""
     method = spec.get("method", "sail")
+    method_class(method)
     base, grid = dict(spec.get("base", {})), dict(spec.get("grid", {}))
+    check_fields({**base, **grid}, [method], flag="sweep field")
     seeds = spec.get("seeds", [0])
     cells = []
     for values in itertools.product(*grid.values()) if grid else [()]:

@@ -106,18 +106,18 @@ class GymTask:
     cell_size = 1.0
     goal_in_obs = True
 
-    def __init__(self, body: str, task: str | None = None, end_on_flip: bool = False):
+    def __init__(self, body: str, end_on_flip: bool = False):
         self.body = body
-        self.env = make_task_env(body, task)
+        self.env = make_task_env(body)
         if end_on_flip:  # the training env only: the score is the standard task's
             self.env = EndOnFlip(self.env, body)
-        self.eval_env = make_task_env(body, task)
+        self.eval_env = make_task_env(body)
         if not isinstance(self.env.observation_space, gym.spaces.Box):
             raise XmorphError(f"{self.env.spec.id}: a GymTask needs flat (Box) observations")
         self.time_limit = self.env.spec.max_episode_steps
         self.obs_dim = self.env.observation_space.shape[0]
         self.act_dim = self.env.action_space.shape[0]
-        self.state_dim = get_morphology(body).state_dims(self.obs_dim) if task is None else self.obs_dim
+        self.state_dim = get_morphology(body).state_dims(self.obs_dim)
 
     def inputs(self, obs: np.ndarray) -> np.ndarray:
         return np.asarray(obs, dtype=np.float64)

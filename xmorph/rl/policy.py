@@ -42,13 +42,11 @@ class RandomPolicy:
 
 
 class GaussianMLPPolicy(nn.Module):
-    """A diagonal-Gaussian MLP policy on flattened maze observations; `act` picks the mean action.
+    """A diagonal-Gaussian MLP policy on flattened observations (`inputs`); `Actor` runs it.
 
-    Inputs are normalised by statistics fit once (on expert observations) and saved with the weights; the
-    log standard deviation is a state-independent parameter. `action_gain` scales the network's mean: a
-    controller trained at gain 1 can be shipped to act more gently (the ant's falls along paths went from 20%
-    of 600-step walks to none at 0.7; `xmorph controller evaluate --walks --gain`).
-    """
+    Inputs are normalised by statistics fit once and saved with the weights; the log standard deviation is a
+    state-independent parameter. `action_gain` scales the network's mean, so that a controller trained at gain 1
+    can be shipped to act more gently (`xmorph controller evaluate --walks --gain`; docs/why-defaults.md)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256), cell_size: float = 1.0,
                  init_log_std: float = -0.5, activation: str = "tanh", goal_input: str = "absolute",
@@ -74,11 +72,6 @@ class GaussianMLPPolicy(nn.Module):
         self.action_gain = self.kwargs["action_gain"] = float(gain)
         return self
 
-    @torch.no_grad()
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        x = torch.as_tensor(self.inputs(obs, self.cell_size), dtype=torch.float32)
-        return np.clip(self.forward(x)[0].numpy().astype(np.float64), -1.0, 1.0)
-
     def numpy_mean(self) -> Callable[[np.ndarray], np.ndarray]:
         """A frozen numpy copy of the mean network, for per-step acting (a third of torch's batch-1 cost), with
         the input normaliser and the action gain folded into its first and last layers."""
@@ -90,6 +83,29 @@ class GaussianMLPPolicy(nn.Module):
         """`act` on a frozen numpy copy of the current weights, for evaluating many steps quickly."""
         mean_of, inputs, cell = self.numpy_mean(), self.inputs, self.cell_size
         return lambda obs: np.clip(mean_of(inputs(obs, cell)), -1.0, 1.0)
+
+
+class Actor:
+    """A trained policy network as it acts: ``actor(obs) -> action`` for one observation (a frozen numpy copy
+    of the weights: a third of torch's cost at batch 1), and `predict` for one observation or a batch, in
+    Stable-Baselines3's signature, so that SB3's `evaluate_policy` runs xmorph policies."""
+
+    def __init__(self, module: nn.Module):
+        self.module = module
+        self._act = module.frozen_act()
+
+    def __call__(self, obs: Any) -> np.ndarray:
+        return self._act(obs)
+
+    @torch.no_grad()
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The mean action (`deterministic`) or a sample of the policy, clipped to [-1, 1]; `state` is
+        returned as given (xmorph's policies have no recurrent state)."""
+        x = torch.as_tensor(self.module.inputs(observation, self.module.cell_size), dtype=torch.float32)
+        mean, log_std = self.module(x)
+        action = mean if deterministic else mean + log_std.exp() * torch.randn_like(mean)
+        return np.clip(action.numpy().astype(np.float64), -1.0, 1.0), state
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -104,8 +120,12 @@ def policy_entry(policy: nn.Module) -> dict[str, Any]:
             "state_dict": policy.state_dict()}
 
 
+MOVED = {"xmorph.policy:GaussianMLPPolicy": "xmorph.rl.policy:GaussianMLPPolicy"}
+"""Policy classes that moved, by the name older checkpoints (the shipped controllers among them) record."""
+
+
 def policy_from_entry(entry: dict[str, Any]) -> nn.Module:
-    cls = import_object(entry["class"], "policy checkpoint")
+    cls = import_object(MOVED.get(entry["class"], entry["class"]), "policy checkpoint")
     policy = cls(**entry["kwargs"])
     policy.load_state_dict(entry["state_dict"])
     policy.eval()
@@ -127,7 +147,6 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
     if text.startswith("expert:"):
         if env is None:
             raise XmorphError("an expert policy needs the env it acts in")
-
         return make_expert(text.split(":", 1)[1], env, seed=seed)
     if text == "random":
         if env is None:
@@ -135,15 +154,13 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
         return RandomPolicy(env.action_space, seed=seed)
     path = Path(text)
     if path.is_dir():
-
         ckpt = latest_checkpoint(path)
         if ckpt is None:
             raise XmorphError(f"run folder {path} has no checkpoint (looked in {path / 'checkpoints'})")
         path = ckpt
     if not path.is_file():
         raise XmorphError(f"no policy {text!r}: not 'expert:NAME', 'random', a checkpoint file or a run folder")
-    module = load_policy_module(path)
-    return module.frozen_act() if hasattr(module, "frozen_act") else module.act  # numpy acting: 3x faster
+    return Actor(load_policy_module(path))
 
 
 def load_policy_module(path: str | os.PathLike) -> nn.Module:

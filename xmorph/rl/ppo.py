@@ -9,7 +9,6 @@ the next episode's first state).
 from __future__ import annotations
 
 import copy
-import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from xmorph.errors import XmorphError
+from xmorph.config import Config, ConfigError
 from xmorph.rl.policy import GaussianMLPPolicy
 from xmorph.rl.nets import mlp
 
@@ -51,37 +50,37 @@ def gae(rewards: np.ndarray, values: np.ndarray, next_values: np.ndarray, termin
 
 
 @dataclass
-class PPOConfig:
+class PPOConfig(Config):
+    """PPO's settings (CleanRL's and Stable-Baselines3's names), with the KL prior's weight."""
+
     lr: float = 3e-4
+    """Adam's step size."""
     epochs: int = 10
+    """Passes over the iteration's batch."""
     minibatch_size: int = 128
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip: float = 0.2
+    """The surrogate's clip range."""
     value_coef: float = 0.5
     max_grad_norm: float = 0.5
     kl_coef: float = 1.0
     """lambda in Eq. 7: the weight of KL(pi || prior); 0 switches the prior off."""
     target_kl: float | None = None
-    """Stop the epochs of an update once the minibatch KL(pi_old || pi) passes 1.5 x this (as Stable-Baselines3
-    does); None runs every epoch. Without it the policy can run away within one update when the reward (a critic
-    or discriminator retrained each iteration) moves: in the light_swimmer suite cells approx_kl reached 1.6 for
-    SAIL and overflowed for GAIL (runs/suite-mismatch-swimmer, session 3)."""
+    """Stop an update's epochs once the minibatch KL(pi_old || pi) passes 1.5 x this (as SB3 does); None: never."""
     lr_schedule: str = "constant"
-    """'constant' (lr throughout) or 'linear': lr x the fraction of the run's iterations left, reaching 0 at the
-    end (Stable-Baselines3's linear schedule, as its zoo trains MuJoCo bodies), so the final policy is not the
-    one an update happened to throw off."""
+    """'constant', or 'linear': lr x the fraction of the run's iterations left (SB3's linear schedule)."""
     average_decay: float = 0.0
-    """Deploy an exponential moving average of the policy's weights, updated after every iteration's update
-    with this decay (0.9: about the last ten iterations), instead of the last policy: the one that is
-    evaluated, checkpointed for `xmorph evaluate` and scored by a suite (`PolicyAverage`). Training itself is
-    unchanged. 0 deploys the last policy (the paper)."""
+    """Deploy an exponential moving average of the policy's weights with this decay (`PolicyAverage`) instead
+    of the last policy; 0 deploys the last policy (the paper)."""
 
     def __post_init__(self):
         if self.lr_schedule not in ("constant", "linear"):
-            raise XmorphError(f"lr_schedule must be 'constant' or 'linear', got {self.lr_schedule!r}")
+            raise ConfigError(f"lr_schedule must be 'constant' or 'linear', got {self.lr_schedule!r}")
         if not 0.0 <= self.average_decay < 1.0:
-            raise XmorphError(f"average_decay must be in [0, 1), got {self.average_decay}")
+            raise ConfigError(f"average_decay must be in [0, 1), got {self.average_decay}")
+        if self.kl_coef < 0:
+            raise ConfigError(f"kl_coef must be >= 0, got {self.kl_coef}")
 
     def learning_rate(self, progress_remaining: float) -> float:
         """The step size when `progress_remaining` (1 at the first iteration, towards 0 at the last) is left."""
@@ -91,38 +90,6 @@ class PPOConfig:
 def progress_remaining(iteration: int, iterations: int) -> float:
     """SB3's progress_remaining for 1-based `iteration` of `iterations`: 1 at the first, 1/iterations at the last."""
     return 1.0 - (iteration - 1) / max(iterations, 1)
-
-
-def config_to_dict(config: Any) -> dict[str, Any]:
-    """A run config dataclass as plain YAML-friendly data (tuples become lists)."""
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(config).items()}
-
-
-def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
-    """The inverse of `config_to_dict` for configs holding a `PPOConfig` and tuple fields; unknown keys, also
-    inside ``ppo`` (from another version's run folder), are ignored. A partial ``ppo`` mapping overrides only its
-    fields of the config's own PPO defaults (e.g. GAIL's ``kl_coef=0`` stays when a suite sets ``target_kl``)."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {k: v for k, v in data.items() if k in fields}
-    if isinstance(kwargs.get("ppo"), dict):
-        ppo = fields["ppo"].default_factory()
-        known = {f.name for f in dataclasses.fields(ppo)}
-        kwargs["ppo"] = dataclasses.replace(ppo, **{k: v for k, v in kwargs["ppo"].items() if k in known})
-    for name, value in kwargs.items():
-        if isinstance(value, list) and isinstance(fields[name].default, tuple):
-            kwargs[name] = tuple(value)
-    return cls(**kwargs)
-
-
-class RunConfig:
-    """`to_dict`/`from_dict` for the run config dataclasses (SAIL, controller, baselines)."""
-
-    def to_dict(self) -> dict[str, Any]:
-        return config_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]):
-        return config_from_dict(cls, d)
 
 
 class ActorCritic(nn.Module):
@@ -144,15 +111,8 @@ class ActorCritic(nn.Module):
 
 class PolicyAverage:
     """The policy a run deploys: an exponential moving average of the trained policy's weights
-    (`PPOConfig.average_decay`), or, with decay 0, the trained policy itself.
-
-    PPO's last policy is whichever one the last update left, and on the mismatch ants that swings by over 1000
-    in return from one evaluation to the next (benchmarks/results/mismatch_ant_sail_s11_3seeds.json); an average
-    of the policies along the way (Polyak averaging, as in Nikishin et al. 2018's weight averaging for deep RL)
-    is meant to steady it without changing what is trained. Measured there (decay 0.9, heavy and disabled ant,
-    seeds 0-2, paired with the last policy at each of the runs' 90 evaluations): above the last policy in 45,
-    the swings between evaluations 1-28% smaller, no lift (benchmarks/results/average_compare_ant_sail.json);
-    so it is off by default. Buffers (the input normaliser's statistics) are copied, not averaged."""
+    (`PPOConfig.average_decay`; Polyak averaging), or, with decay 0, the trained policy itself. Training is
+    unchanged; buffers (the input normaliser's statistics) are copied, not averaged."""
 
     def __init__(self, policy: nn.Module, decay: float):
         self.decay = decay

@@ -74,11 +74,6 @@ class SubgoalPolicy(nn.Module):
         mean, _ = self.controller(torch.cat([observation, relative], dim=-1))
         return mean, self.log_std.expand(x.shape[:-1] + self.log_std.shape)
 
-    @torch.no_grad()
-    def act(self, obs: dict[str, np.ndarray]) -> np.ndarray:
-        x = torch.as_tensor(self.inputs(obs, self.cell_size), dtype=torch.float32)
-        return np.clip(self.forward(x)[0].numpy().astype(np.float64), -1.0, 1.0)
-
     def numpy_mean(self):
         """A frozen numpy copy of the mean, ``mean(x) -> action``, for per-step acting."""
         predict, controller, d = self.predictor.numpy_forward(), self.controller.numpy_mean(), self._body

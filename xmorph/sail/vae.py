@@ -14,9 +14,8 @@ Two choices beyond the paper, both switchable:
   to episode (gymnasium-robotics adds up to a quarter cell of noise): an unconditioned predictor can only lead to
   the average goal, which a body with a 0.11-cell success radius (the ant) then misses.
 - ``final_approach_cells=r`` (goal-conditioned, goal-space predictors only): within r of the goal the prediction
-  is the goal itself. Off the expert's states the learnt f is an extrapolation, and in the goal's cell the ant
-  is off them: it enters where the point did not and wandered there for 100-200 steps, walking away from the goal
-  as often as toward it, until it ran out of time (the evaluations of benchmarks/results/antmaze_sail_s0).
+  is the goal itself. Off the expert's states the learnt f is an extrapolation, and in the goal's cell another
+  body is off them: it enters where the point did not (docs/why-defaults.md).
 """
 
 from __future__ import annotations

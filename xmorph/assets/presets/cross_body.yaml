@@ -1,0 +1,10 @@
+# Another body, with a goal-conditioned controller, follows the expert's goal-space path (point -> ant in a maze).
+# Chosen by SAIL when the expert and the imitator differ and a maze is named. Why each value: docs/why-defaults.md.
+description: another body follows the expert's goal-space path through its goal-conditioned controller
+fields:
+  controller: auto            # the imitator's shipped controller, else one trained first
+  subgoal_cells: 0.4          # subgoals 0.4 cells ahead of the expert, whatever its control rate
+  min_subgoal_cells: 0.4      # closer subgoals are aimed through
+  final_approach_cells: 0.5   # within half a cell of the goal, the goal itself is the subgoal
+  demo_noise: 0.6             # noisier point demonstrations: f also sees the way back to a corridor's centre
+  predictor: mlp              # a plain MLP as f (the paper's Table 3 "None"): steadier subgoals across seeds
