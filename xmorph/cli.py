@@ -13,6 +13,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import torch
 import yaml
 
 import xmorph
@@ -296,7 +298,6 @@ def _final_line(metrics: dict[str, Any]) -> str:
 
 
 def cmd_demos(args: argparse.Namespace) -> int:
-    import numpy as np
 
 
     if args.episodes < 1:
@@ -441,7 +442,6 @@ def cmd_controller(args: argparse.Namespace) -> int:
         measured = f"--distance {args.distance}"
     print(yaml.safe_dump(result, sort_keys=False).rstrip())
     if args.ship:
-        import torch
 
         blob = torch.load(path, map_location="cpu", weights_only=False)
         info = {"path_following" if args.walks else "reach_accuracy": result,

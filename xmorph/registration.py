@@ -7,6 +7,10 @@ works without importing xmorph first.
 
 from __future__ import annotations
 
+import hashlib
+import os
+import shutil
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -59,12 +63,6 @@ def make_task_env(morphology: str, task: str | None = None, **kwargs) -> gym.Env
 
 def body_xml(morphology: str) -> Path:
     """The morphology's compiled XML in $XMORPH_CACHE (default ~/.cache/xmorph)/bodies/<name>-<hash>/."""
-    import hashlib
-    import os
-    import shutil
-    import tempfile
-
-
     morph = get_morphology(morphology)
     root = Path(os.environ.get("XMORPH_CACHE", Path.home() / ".cache" / "xmorph")) / "bodies"
     root.mkdir(parents=True, exist_ok=True)

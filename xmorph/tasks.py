@@ -13,11 +13,13 @@ Two kinds share one interface, so that one SAIL trainer serves both:
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
+from xmorph.config import Config
 from xmorph.demos import body_states, collect_demonstrations, load_demos
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy
@@ -165,6 +167,29 @@ def make_task(body: str, maze: str | None, end_on_flip: bool = False) -> MazeTas
     """A maze task when a maze is named, else the body's standard Gymnasium task; `end_on_flip` ends a
     standard task's training episodes at a flip (`EndOnFlip`; a maze ends them there already)."""
     return MazeTask(body, maze) if maze else GymTask(body, end_on_flip=end_on_flip)
+
+
+@dataclass
+class ImitationSetup(Config):
+    """Who imitates whom, where, from which demonstrations: the fields every imitation method's config has."""
+
+    expert: str = "point"
+    """The demonstrating morphology."""
+    imitator: str = "point"
+    """The imitating morphology."""
+    maze: str | None = "umaze"
+    """The maze, or None for the imitator's standard Gymnasium task (e.g. Ant-v5), which needs `demos`."""
+    demos: str | None = None
+    """A Minari dataset (folder or id); None generates `num_demos` scripted demonstrations in the maze."""
+    num_demos: int = 50
+    """Scripted demonstrations to generate when `demos` is None."""
+    demo_noise: float = 0.1
+    """Std of the scripted expert's Gaussian action noise."""
+
+    def demonstrations(self, seed: int) -> list:
+        """The expert's demonstrations for this setup (`expert_demonstrations`)."""
+        return expert_demonstrations(self.expert, self.imitator, self.maze, self.demos, self.num_demos,
+                                     self.demo_noise, seed)
 
 
 def expert_demonstrations(expert: str, imitator: str, maze: str | None, demos: str | None, num_demos: int,

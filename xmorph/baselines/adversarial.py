@@ -28,25 +28,13 @@ from xmorph.rl.nets import Normalizer, as_tensor
 from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig
 from xmorph.rl.rollout import Rollout, absorb_failures, collect
 from xmorph.runs import Stateful
-from xmorph.tasks import expert_demonstrations, make_task
+from xmorph.tasks import ImitationSetup, make_task
 
 
 @dataclass
-class AdversarialConfig(OnPolicyConfig):
+class AdversarialConfig(OnPolicyConfig, ImitationSetup):
     """A GAIL or AIRL run."""
 
-    expert: str = "point"
-    """The demonstrating morphology."""
-    imitator: str = "point"
-    """The imitating morphology."""
-    maze: str | None = "umaze"
-    """The maze, or None for the imitator's standard Gymnasium task (needs `demos`)."""
-    demos: str | None = None
-    """A Minari dataset (folder or id); None generates `num_demos` scripted demonstrations in the maze."""
-    num_demos: int = 50
-    """Scripted demonstrations to generate when `demos` is None."""
-    demo_noise: float = 0.1
-    """Std of the scripted expert's Gaussian action noise."""
     bc_init: bool = False
     """Start the policy from behavioural cloning (the paper's BC-initialised GAIL)."""
     bc_updates: int = 5000
@@ -91,8 +79,7 @@ class AdversarialImitation(OnPolicyAlgorithm):
         cfg = self.config
         self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip)
         self.env, self.inputs = self.task.env, self.task.inputs
-        self.demos = expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos,
-                                           cfg.demo_noise, cfg.seed)
+        self.demos = cfg.demonstrations(cfg.seed)
         self.expert = _expert_transitions(self.demos, self.task)
         # what the policy saw at those states (the ant's states leave out the contact forces it observes)
         self.expert_inputs = as_tensor(np.concatenate([d.policy_inputs()[:-1] for d in self.demos]))

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from xmorph.config import Config, ConfigError
+from xmorph.config import ConfigError
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.rl.algorithm import Algorithm
@@ -25,25 +25,13 @@ from xmorph.rl.nets import as_tensor
 from xmorph.rl.policy import policy_entry
 from xmorph.rl.ppo import ActorCritic
 from xmorph.runs import Run, default_run_name
-from xmorph.tasks import expert_demonstrations, make_task
+from xmorph.tasks import ImitationSetup, make_task
 
 
 @dataclass
-class BCConfig(Config):
+class BCConfig(ImitationSetup):
     """A behavioural-cloning run; `behavioural_cloning` reads only `updates`, `batch_size`, `lr` and `seed`."""
 
-    expert: str = "point"
-    """The demonstrating morphology."""
-    imitator: str = "point"
-    """The imitating morphology (the expert's action space)."""
-    maze: str | None = "umaze"
-    """The maze, or None for the imitator's standard Gymnasium task (needs `demos`)."""
-    demos: str | None = None
-    """A Minari dataset (folder or id); None generates `num_demos` scripted demonstrations in the maze."""
-    num_demos: int = 50
-    """Scripted demonstrations to generate when `demos` is None."""
-    demo_noise: float = 0.1
-    """Std of the scripted expert's Gaussian action noise."""
     seed: int = 0
     """Seeds the policy's initial weights and the minibatches."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -114,8 +102,7 @@ class BC(Algorithm):
         cfg = self.config
         task = make_task(cfg.imitator, cfg.maze)
         try:
-            demos = expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos,
-                                          cfg.demo_noise, cfg.seed)
+            demos = cfg.demonstrations(cfg.seed)
             torch.manual_seed(cfg.seed)  # the policy's initial weights too: a BC run gives one result
             ac = ActorCritic(task.obs_dim, task.act_dim, hidden=cfg.hidden, cell_size=task.cell_size,
                              goal_input=task.goal_input)

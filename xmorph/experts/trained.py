@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
+from tqdm.auto import tqdm
 
 from xmorph.errors import XmorphError
 from xmorph.registration import make_task_env
@@ -53,7 +55,6 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     `init_from` (an expert.zip of the same body and algorithm) continues training a finished expert whose
     checkpoint is gone: its weights, optimisers and step count are loaded, and an off-policy algorithm first
     refills its empty replay buffer for its usual `learning_starts` steps before it updates again."""
-    import torch
 
 
     if threads:
@@ -209,7 +210,6 @@ def _obs_normalizer(path: Path):
 def _progress(steps: int, label: str, done: int = 0):
     """A tqdm bar over env steps (SB3's own bar needs `rich`, which xmorph does not depend on)."""
     from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm.auto import tqdm
 
     class Progress(BaseCallback):
         def _on_training_start(self) -> None:

@@ -45,26 +45,14 @@ from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
 from xmorph.sail.vae import StatePredictor
-from xmorph.tasks import expert_demonstrations, make_task
+from xmorph.tasks import ImitationSetup, make_task
 
 
 @dataclass
-class SAILConfig(OnPolicyConfig):
+class SAILConfig(OnPolicyConfig, ImitationSetup):
     """Every knob of a SAIL run; the resolved config is written to the run folder. Why the defaults are what
     they are, with the measurements: docs/why-defaults.md."""
 
-    expert: str = "point"
-    """The demonstrating morphology."""
-    imitator: str = "point"
-    """The imitating morphology."""
-    maze: str | None = "umaze"
-    """The maze, or None for the imitator's standard Gymnasium task (e.g. Ant-v5), which needs `demos`."""
-    demos: str | None = None
-    """A Minari dataset (folder or id); None generates `num_demos` scripted demonstrations in the maze."""
-    num_demos: int = 50
-    """Scripted demonstrations to generate when `demos` is None."""
-    demo_noise: float = 0.1
-    """Std of the scripted expert's Gaussian action noise."""
     preset: str = "none"
     """The preset whose values this config starts from (`SAIL` picks one from the pair; see the module)."""
     state_space: str = "auto"
@@ -252,8 +240,7 @@ class SAIL(OnPolicyAlgorithm):
         self.env, self.inputs = self.task.env, self.task.inputs
         self.space = (StateSpace.full(self.task.state_dim) if cfg.state_space == "full"
                       else StateSpace.goal(self.task.cell_size))
-        self.demos = expert_demonstrations(cfg.expert, cfg.imitator, cfg.maze, cfg.demos, cfg.num_demos,
-                                           cfg.demo_noise, cfg.seed)
+        self.demos = cfg.demonstrations(cfg.seed)
         if cfg.subgoal_cells:
             step = np.mean(np.concatenate([np.linalg.norm(np.diff(d.positions, axis=0), axis=1) for d in self.demos]))
             cfg = dataclasses.replace(cfg, lookahead=max(1, int(round(cfg.subgoal_cells / step))))
