@@ -107,3 +107,20 @@ def test_evaluate_a_run_folder_uses_its_config(cli, tmp_path):
     assert code == 0, err
     report = json.loads((tmp_path / "run" / "evaluation.json").read_text())
     assert report["morphology"] == "point" and report["episodes"] == 2
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--set", "kl_coeff=0.1"], "kl_coeff: not a field of sail; did you mean 'kl_coef'?"),
+    (["--set", "ppo.lr=abc"], "ppo.lr: must be a number, got 'abc'"),
+    (["--set", "hidden=wide"], "hidden: must be a list of integers, got 'wide'"),
+    (["--set", "ppo.lrr=1"], "did you mean 'ppo.lr'?"),
+    (["--config", "nosuch"], "unknown preset 'nosuch'; known: cross_body, mismatch_body, none"),
+    (["--method", "gail", "--beta", "0.1"], "the ablation flags are SAIL's, not gail's"),
+    (["--iterations", "-1"], "iterations must be >= 0"),
+    (["--method", "bc", "--set", "kl_coef=1"], "kl_coef: not a field of bc"),
+])
+def test_a_bad_training_field_is_one_line_exit_2_and_leaves_no_run_folder(cli, tmp_path, argv, message):
+    code, _, err = cli("train", "--expert", "point", "--imitator", "point", "--runs-dir", str(tmp_path / "runs"),
+                       *argv)
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "runs").exists()

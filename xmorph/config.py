@@ -190,7 +190,8 @@ def _describe(options: list[Any]) -> str:
     out = []
     for option in options:
         if typing.get_origin(option) is tuple:
-            out.append("a list")
+            item = (typing.get_args(option) or (Any,))[0]
+            out.append(f"a list of {names.get(item, 'values').replace('an integer', 'integers').replace('a number', 'numbers')}")
         else:
             out.append(names.get(option, getattr(option, "__name__", str(option))))
     return " or ".join(out)

@@ -5,9 +5,10 @@ turns it into an action, and the action prior N(g(s, f(s)), sigma^2) regularises
 Wasserstein critic on states gives the reward. PPO with a KL term to the prior optimises the policy.
 """
 
+from xmorph.sail.algorithm import SAIL, SAILConfig
 from xmorph.sail.critic import WassersteinCritic
 from xmorph.sail.inverse import InverseDynamics
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.vae import StatePredictor
 
-__all__ = ["ActionPrior", "InverseDynamics", "StatePredictor", "WassersteinCritic"]
+__all__ = ["SAIL", "ActionPrior", "InverseDynamics", "SAILConfig", "StatePredictor", "WassersteinCritic"]
