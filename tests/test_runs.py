@@ -46,3 +46,56 @@ def test_refuses_to_overwrite_and_resume_needs_config(tmp_path):
     resumed = Run(tmp_path / "r", resume=True, tensorboard=False)
     resumed.log(1, x=2)
     assert resumed.config == {"a": 1} and [m["x"] for m in resumed.metrics()] == [1, 2]
+
+
+def test_metrics_are_valid_json_and_a_torn_last_line_is_dropped(tmp_path):
+    run = Run(tmp_path / "r", {}, tensorboard=False)
+    with pytest.warns(UserWarning, match="written as null"):
+        run.log(1, loss=float("nan"), other=float("inf"), fine=1.0)
+    run.log(2, loss=0.5)
+    lines = (tmp_path / "r" / "metrics.jsonl").read_text().splitlines()
+    assert json.loads(lines[0]) == {"step": 1, "loss": None, "other": None, "fine": 1.0}  # strict JSON parses it
+    with open(tmp_path / "r" / "metrics.jsonl", "a") as f:
+        f.write('{"step": 3, "lo')  # power lost mid-write
+    assert [r["step"] for r in Run(tmp_path / "r", resume=True, tensorboard=False).metrics()] == [1, 2]
+
+
+def test_a_torn_latest_checkpoint_falls_back_to_the_newest_intact_one(tmp_path):
+    run = Run(tmp_path / "r", {}, tensorboard=False)
+    run.save_checkpoint({"x": 1}, step=1)
+    run.save_checkpoint({"x": 2}, step=2)
+    latest = tmp_path / "r" / "checkpoints" / "latest.pt"
+    latest.unlink()  # latest.pt and step_2 are one file (a hard link): tear a copy of it instead
+    latest.write_bytes((tmp_path / "r" / "checkpoints" / "step_000000002.pt").read_bytes()[:50])
+    (tmp_path / "r" / "checkpoints" / "step_000000002.pt").write_bytes(b"torn")
+    with pytest.warns(UserWarning, match="unreadable"):
+        state = Run(tmp_path / "r", resume=True, tensorboard=False).load_checkpoint()
+    assert state["x"] == 1
+
+
+def test_a_second_writer_is_refused_with_the_holders_pid(tmp_path):
+    import os
+
+    first = Run(tmp_path / "r", {"method": "sail"}, tensorboard=False)
+    first.lock()
+    second = Run(tmp_path / "r", resume=True, tensorboard=False)
+    with pytest.raises(XmorphError, match=f"in use by process {os.getpid()}"):
+        second.lock()
+    first.close()
+    second.lock()  # released with the first run
+    second.close()
+
+
+def test_a_training_that_failed_before_its_first_checkpoint_does_not_block_a_rerun(tmp_path):
+    Run(tmp_path / "r", {"method": "sail", "seed": 0}, tensorboard=False).close()  # died at start-up
+    rerun = Run(tmp_path / "r", {"method": "sail", "seed": 1}, tensorboard=False)
+    assert rerun.config["seed"] == 1
+    rerun.save_checkpoint({"x": 1}, step=1)
+    with pytest.raises(XmorphError, match="already exists"):  # a run with a checkpoint is kept
+        Run(tmp_path / "r", {"method": "sail"}, tensorboard=False)
+    Run(tmp_path / "eval", {"command": "evaluate"}, tensorboard=False).log(0, x=1)
+    with pytest.raises(XmorphError, match="already exists"):  # and so is a folder that is not a training run's
+        Run(tmp_path / "eval", {"method": "sail"}, tensorboard=False)
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(XmorphError, match="is a file"):
+        Run(tmp_path / "file", {})

@@ -313,3 +313,22 @@ def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_p
     assert gaps["transition"] > 0.5 and gaps["state"] < 0.1, gaps
     with pytest.raises(Exception, match="critic_input must be"):
         SAILConfig(expert="point", imitator="point", critic_input="action").resolved()
+
+
+def test_a_reward_that_turns_nan_stops_training_with_the_iteration_and_the_last_checkpoint(tmp_path, monkeypatch,
+                                                                                           cli):
+    """Non-finite training is an error, not a result: the run stops at the iteration, names the component and
+    the last good checkpoint, and the command exits 1."""
+    original = SAIL._rewards
+
+    def nan_at_3(self, rollout, gen):
+        rewards, metrics = original(self, rollout, gen)
+        return (rewards * np.nan if self.iteration == 3 else rewards), metrics
+
+    monkeypatch.setattr(SAIL, "_rewards", nan_at_3)
+    code, _, err = cli("train", "--expert", "point", "--imitator", "point", "--iterations", "4", "--num-demos", "2",
+                       "--runs-dir", str(tmp_path), "--name", "r", *[f"--set={k}={v}" for k, v in dict(
+                           explore_steps=200, steps_per_iteration=128, predictor_epochs=1, inverse_pretrain_updates=5,
+                           pretrain_updates=5, eval_episodes=1, hidden=[16], checkpoint_every=2).items()])
+    assert code == 1 and "iteration 3: reward is not finite" in err and "step_000000002.pt" in err, err
+    assert [r["step"] for r in Run(tmp_path / "r", resume=True).metrics()] == [0, 1, 2]

@@ -30,6 +30,7 @@ from xmorph.maze import get_maze, load_maze_dir
 from xmorph.methods import METHODS, check_fields, for_method, method_class
 from xmorph.morphology import get_morphology, load_morphology_dir
 from xmorph.registry import read_yaml
+from xmorph.rl.algorithm import TrainingDiverged
 from xmorph.rl.policy import load_policy, load_policy_module
 from xmorph.runs import Run, default_run_name, latest_checkpoint
 from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
@@ -228,6 +229,9 @@ def main(argv: list[str] | None = None) -> int:
     except XmorphError as exc:
         print(f"xmorph: error: {exc}", file=sys.stderr)
         return 2
+    except TrainingDiverged as exc:
+        print(f"xmorph: training stopped: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("xmorph: interrupted", file=sys.stderr)
         return 130

@@ -8,17 +8,23 @@ Layout::
     runs/<name>/tb/                TensorBoard event files
     runs/<name>/checkpoints/       step_<N>.pt and latest.pt, written atomically
 
-Checkpoints are written to a temporary name and renamed, so a run killed mid-write keeps its last good one.
+Checkpoints are written to a temporary name, fsynced and renamed, so a run killed mid-write keeps its last good
+one; a torn latest.pt falls back to the newest intact step_<N>.pt. A training run holds the folder's lock
+(`Run.lock`, an OS file lock) for its life, so a second writer is refused. Metrics are valid JSON: a NaN or an
+infinity is written as null, and a torn last line (a power loss mid-write) is dropped when the run resumes.
 """
 
 from __future__ import annotations
 
 import csv
 import datetime as _dt
+import fcntl
 import json
+import math
 import os
 import re
 import shutil
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
@@ -48,12 +54,19 @@ class Run:
     def __init__(self, path: str | os.PathLike, config: dict[str, Any] | None = None, resume: bool = False,
                  tensorboard: bool = True):
         self.path = Path(path)
+        if self.path.exists() and not self.path.is_dir():
+            raise XmorphError(f"run folder {self.path} is a file, not a folder")
         if self.path.exists() and any(self.path.iterdir()) and not resume:
-            raise XmorphError(f"run folder {self.path} already exists; pass --resume to continue it or pick "
-                              "another --name")
+            if not _abandoned_start(self.path):
+                raise XmorphError(f"run folder {self.path} already exists; pass --resume to continue it or pick "
+                                  "another --name")
+            shutil.rmtree(self.path)  # a training that failed before its first checkpoint: nothing to keep
         if resume and not (self.path / "config.yaml").is_file():
             raise XmorphError(f"cannot resume {self.path}: it has no config.yaml")
-        (self.path / "checkpoints").mkdir(parents=True, exist_ok=True)
+        try:
+            (self.path / "checkpoints").mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise XmorphError(f"cannot create run folder {self.path}: {exc.strerror}") from None
         if resume:
             self.config = yaml.safe_load((self.path / "config.yaml").read_text())
         else:
@@ -62,6 +75,26 @@ class Run:
         self._tensorboard = tensorboard
         self._writer = None
         self._csv_columns: list[str] | None = None
+        self._lock = None
+        self._warned_non_finite = False
+
+    def lock(self) -> None:
+        """Hold the folder's exclusive lock until `close` (a training run writes here); a second writer gets one
+        line naming the process that holds it."""
+        handle = open(self.path / ".lock", "a+")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            handle.close()
+            raise XmorphError(f"run folder {self.path} is in use by process {holder}: wait for it to finish, or "
+                              "pick another folder") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(str(os.getpid()))
+        handle.flush()
+        self._lock = handle
 
     def update_config(self, config: dict[str, Any]) -> None:
         """Rewrite config.yaml once values resolved at start-up (from the data, say) are known."""
@@ -70,9 +103,9 @@ class Run:
 
     # ---- metrics ------------------------------------------------------------------------------------------
     def log(self, step: int, **metrics: float) -> None:
-        row = {"step": int(step), **{k: _plain(v) for k, v in metrics.items()}}
+        row = {"step": int(step), **{k: self._finite(k, _plain(v)) for k, v in metrics.items()}}
         with open(self.path / "metrics.jsonl", "a") as f:
-            f.write(json.dumps(row) + "\n")
+            f.write(json.dumps(row, allow_nan=False) + "\n")
         self._append_csv(row)
         if self._tensorboard:
             writer = self._tb()
@@ -81,11 +114,29 @@ class Run:
                     writer.add_scalar(key, value, step)
             writer.flush()
 
+    def _finite(self, key: str, value: Any) -> Any:
+        """`value`, or None (null in JSON) for a NaN or an infinity, with a warning the first time."""
+        if isinstance(value, float) and not math.isfinite(value):
+            if not self._warned_non_finite:
+                warnings.warn(f"{self.path}: metric {key} is {value}; written as null", stacklevel=3)
+                self._warned_non_finite = True
+            return None
+        return value
+
     def metrics(self) -> list[dict[str, Any]]:
+        """Every logged row; a torn last line (the process died mid-write) is left out."""
         path = self.path / "metrics.jsonl"
         if not path.is_file():
             return []
-        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        lines = [line for line in path.read_text().splitlines() if line.strip()]
+        rows = []
+        for k, line in enumerate(lines):
+            try:
+                rows.append(json.loads(line))
+            except json.JSONDecodeError:
+                if k < len(lines) - 1:
+                    raise XmorphError(f"{path}: line {k + 1} is not JSON") from None
+        return rows
 
     def truncate_metrics(self, last_step: int) -> None:
         """Drop rows logged after `last_step` (a resumed run repeats the iterations after its checkpoint)."""
@@ -136,7 +187,10 @@ class Run:
         folder = self.path / "checkpoints"
         path = folder / f"step_{int(step):09d}.pt"
         tmp = folder / f".step_{int(step):09d}.pt.tmp"
-        torch.save({**state, "step": int(step)}, tmp)
+        with open(tmp, "wb") as f:
+            torch.save({**state, "step": int(step)}, f)
+            f.flush()
+            os.fsync(f.fileno())  # on disk before the rename makes it the checkpoint
         os.replace(tmp, path)
         latest_tmp = folder / ".latest.pt.tmp"
         latest_tmp.unlink(missing_ok=True)
@@ -147,11 +201,24 @@ class Run:
         os.replace(latest_tmp, folder / "latest.pt")
         for old in sorted(folder.glob("step_*.pt"))[:-keep]:
             old.unlink()
+        _fsync_dir(folder)
         return path
 
     def load_checkpoint(self) -> dict[str, Any] | None:
-        path = latest_checkpoint(self.path)
-        return None if path is None else torch.load(path, map_location="cpu", weights_only=False)
+        """The latest checkpoint; a torn or unreadable latest.pt falls back to the newest intact step_<N>.pt."""
+        folder = self.path / "checkpoints"
+        candidates = [folder / "latest.pt"] + sorted(folder.glob("step_*.pt"), key=_step_number, reverse=True)
+        for k, path in enumerate(p for p in candidates if p.is_file()):
+            try:
+                state = torch.load(path, map_location="cpu", weights_only=False)
+            except Exception as exc:  # a torn file raises whatever its unpickling meets
+                warnings.warn(f"{path} is unreadable ({type(exc).__name__}); trying an older checkpoint",
+                              stacklevel=2)
+                continue
+            if k:
+                warnings.warn(f"{self.path}: resuming from {path.name}", stacklevel=2)
+            return state
+        return None
 
     def save_training_state(self, step: int, parts: Mapping[str, Stateful], **values: Any) -> Path:
         """Checkpoint a trainer: each part's state_dict under its name, beside plain `values` (counters, the
@@ -173,14 +240,54 @@ class Run:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+        if self._lock is not None:
+            self._lock.close()  # closing the file releases the lock
+            self._lock = None
 
 
 def latest_checkpoint(run_path: str | os.PathLike) -> Path | None:
     folder = Path(run_path) / "checkpoints"
     if (folder / "latest.pt").is_file():
         return folder / "latest.pt"
-    steps = sorted(folder.glob("step_*.pt"), key=lambda p: int(re.findall(r"\d+", p.stem)[0]))
+    steps = sorted(folder.glob("step_*.pt"), key=_step_number)
     return steps[-1] if steps else None
+
+
+def _step_number(path: Path) -> int:
+    return int(re.findall(r"\d+", path.stem)[0])
+
+
+def _abandoned_start(path: Path) -> bool:
+    """A training run's folder that never reached its first checkpoint (it failed at start-up), and that no
+    process holds: a rerun under the same name may take it over."""
+    config = path / "config.yaml"
+    if not config.is_file() or any((path / "checkpoints").glob("*.pt")):
+        return False
+    try:
+        if "method" not in (yaml.safe_load(config.read_text()) or {}):
+            return False  # not a training run (an evaluation folder, say)
+    except yaml.YAMLError:
+        return False
+    lock = path / ".lock"
+    if lock.is_file():
+        with open(lock) as handle:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                return False
+    return True
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make the folder's renames durable (a no-op where a folder cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 def atomic_write_text(path: Path, text: str) -> None:

@@ -90,6 +90,7 @@ class BC(Algorithm):
             self.config = self.config.replace(updates=updates)
         if resume and run_dir is not None and (Path(run_dir) / "config.yaml").is_file():
             self.run = self._open_run(run_dir)
+            self.run.lock()
             if self.run.load_checkpoint() is not None:
                 self._policy = type(self).load(run_dir)._policy
                 self.run.close()
@@ -99,6 +100,7 @@ class BC(Algorithm):
             cfg = self.config
             default = Path("runs") / default_run_name(self.name, cfg.expert, cfg.imitator, cfg.maze or "task")
             self.run = Run(run_dir or default, self.config_record())
+            self.run.lock()
         cfg = self.config
         task = make_task(cfg.imitator, cfg.maze)
         try:

@@ -44,6 +44,10 @@ from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig, ppo_update, pro
 from xmorph.rl.rollout import Rollout, collect, ppo_batch
 from xmorph.runs import Run, Stateful, default_run_name
 
+class TrainingDiverged(RuntimeError):
+    """A loss or a reward turned NaN or infinite: training stopped there (exit 1, not a result)."""
+
+
 Callback = Callable[["OnPolicyAlgorithm", dict[str, Any]], Any]
 """Called after every iteration with the model and the iteration's logged metrics; returning False stops."""
 
@@ -254,6 +258,7 @@ class OnPolicyAlgorithm(Algorithm):
             self.config = self.config.replace(iterations=max(1, total_env_steps // self.config.steps_per_iteration))
         if self._built and run_dir is None and not resume:  # train on: a larger budget in the same run
             self.run = Run(self.run.path, resume=True)
+            self.run.lock()
             self.run.update_config(self.config_record())
             go_on = True
         else:
@@ -276,6 +281,7 @@ class OnPolicyAlgorithm(Algorithm):
         else:
             self._check_inputs()
             self.run = Run(run_dir or Path("runs") / default_run_name(*self.run_name_parts()), self.config_record())
+        self.run.lock()
         if self.config.torch_threads:
             torch.set_num_threads(self.config.torch_threads)
         torch.manual_seed(self.config.seed)
@@ -331,6 +337,7 @@ class OnPolicyAlgorithm(Algorithm):
             if self.iteration == cfg.iterations and self.deployed.averaging:  # what the average is worth
                 metrics.update({f"eval_last_policy/{k}": v for k, v in self.evaluate(self.ac.policy).items()
                                 if v is not None})
+            self._check_finite(rewards, metrics)
             self.run.log(self.iteration, **metrics)
             if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
                 self._save()
@@ -340,6 +347,16 @@ class OnPolicyAlgorithm(Algorithm):
             if callback is not None and callback(self, {"step": self.iteration, **metrics}) is False:
                 break
         bar.close()
+
+    def _check_finite(self, rewards: np.ndarray, metrics: Mapping[str, Any]) -> None:
+        """Stop at the first iteration whose rewards or losses are NaN or infinite, instead of training on."""
+        bad = None if np.isfinite(rewards).all() else "reward"
+        bad = bad or next((k for k, v in metrics.items() if isinstance(v, float) and not np.isfinite(v)), None)
+        if bad is not None:
+            steps = sorted((self.run.path / "checkpoints").glob("step_*.pt"))  # zero-padded: sorted by step
+            last = steps[-1] if steps else None
+            raise TrainingDiverged(f"{self.label} iteration {self.iteration}: {bad} is not finite; the last good "
+                                   f"checkpoint is {last or 'none'}")
 
     def _update_policy(self, rollout: Rollout, rewards: np.ndarray, gen: torch.Generator) -> dict[str, float]:
         prior = self._prior(rollout)
