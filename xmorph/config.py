@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import os
 import re
 import types
 import typing
@@ -170,6 +171,8 @@ def _as(option: Any, value: Any) -> Any:
         ok = isinstance(value, (int, float)) and not isinstance(value, bool)
         return float(value) if ok else _NO
     if option is str:
+        if isinstance(value, os.PathLike):  # a path given for a file field (demos, controller)
+            return os.fspath(value)
         return value if isinstance(value, str) else _NO
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
