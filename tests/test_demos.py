@@ -116,3 +116,25 @@ def test_flat_ant_demos_keep_observations_and_state_without_contact_forces(tmp_p
     env.close()
     assert len(loaded) == 2 and loaded[0].policy_inputs().shape == (16, 105)
     np.testing.assert_allclose(loaded[0].states, demos[0].observations[:, :27])
+
+
+def test_a_dataset_with_a_nan_names_the_file_episode_field_and_step(point_demos, tmp_path):
+    import dataclasses
+
+    env, demos = point_demos
+    observations = demos[1].observations.copy()
+    observations[7, 2] = np.nan
+    broken = [demos[0], dataclasses.replace(demos[1], observations=observations)]
+    folder = save_minari(broken, "xmorph/point-umaze-nan-v0", env, tmp_path)
+    with pytest.raises(XmorphError, match=r"episode 1, observations at step 7 is not finite"):
+        load_demos(folder)
+
+
+def test_a_dataset_from_another_maze_is_refused_for_this_one(point_demos, tmp_path):
+    from xmorph.tasks import expert_demonstrations
+
+    env, demos = point_demos  # recorded in the U-maze
+    folder = save_minari(demos, "xmorph/point-umaze-where-v0", env, tmp_path)
+    assert len(load_demos(folder, maze="umaze")) == len(demos)
+    with pytest.raises(XmorphError, match="recorded in xmorph/PointMaze-UMaze-v0, not in xmorph/PointMaze-Medium"):
+        expert_demonstrations("point", "point", "medium", str(folder), 50, 0.1, 0)

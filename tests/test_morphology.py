@@ -179,3 +179,12 @@ def test_mjcf_that_does_not_compile_says_so(tmp_path):
 def test_unknown_morphology_lists_known():
     with pytest.raises(XmorphError, match="registered morphologies: .*ant.*point"):
         get_morphology("octopus")
+
+
+@pytest.mark.parametrize("factor", [float("inf"), float("nan"), 0.0, -1.0])
+def test_a_modifier_factor_must_be_finite_and_positive(factor):
+    from xmorph.errors import SpecError
+    from xmorph.morphology import morphology_from_dict
+
+    with pytest.raises(SpecError, match="'modify.gear': must be a finite positive number"):
+        morphology_from_dict({"name": "t_bad_gear", "base": "ant", "modify": {"gear": factor}}, "<test>")

@@ -332,3 +332,20 @@ def test_a_reward_that_turns_nan_stops_training_with_the_iteration_and_the_last_
                            pretrain_updates=5, eval_episodes=1, hidden=[16], checkpoint_every=2).items()])
     assert code == 1 and "iteration 3: reward is not finite" in err and "step_000000002.pt" in err, err
     assert [r["step"] for r in Run(tmp_path / "r", resume=True).metrics()] == [0, 1, 2]
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_again_without_its_rows(tmp_path, monkeypatch):
+    """Killed after logging its init (step 0) but before the first checkpoint was written: resumed, it
+    pre-trains again and its metrics read 0, 1, ... once each."""
+    cfg = SAILConfig(**{**TINY, "iterations": 2, "checkpoint_every": 1})
+    original = SAIL._save
+
+    def killed_while_saving(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(SAIL, "_save", killed_while_saving)
+    with pytest.raises(KeyboardInterrupt):
+        SAIL(cfg).learn(run_dir=tmp_path / "r", progress=False)
+    monkeypatch.setattr(SAIL, "_save", original)
+    SAIL().learn(run_dir=tmp_path / "r", resume=True, progress=False)
+    assert [r["step"] for r in Run(tmp_path / "r", resume=True).metrics()] == [0, 1, 2]

@@ -34,6 +34,9 @@ class ConfigError(XmorphError):
 class Config:
     """`to_dict` / `from_dict` / `replace` for the run config dataclasses."""
 
+    def __post_init__(self):
+        """Checks of a config's values; each config calls its bases' (a chain through `super()`)."""
+
     def to_dict(self) -> dict[str, Any]:
         """The config as plain YAML-friendly data (tuples become lists, nested configs mappings)."""
         return _plain(dataclasses.asdict(self))  # type: ignore[call-overload]

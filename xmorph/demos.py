@@ -24,7 +24,7 @@ from xmorph.errors import XmorphError
 from xmorph.goals import flatten_goal_obs
 from xmorph.maze_env import SUCCESS_RADIUS, MazeEnv
 from xmorph.morphology import get_morphology
-from xmorph.registration import make_task_env
+from xmorph.registration import env_id, make_task_env
 
 
 @dataclass
@@ -245,19 +245,25 @@ def find_dataset(path_or_id: str | os.PathLike) -> Path:
 
 
 def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: float | None = None,
-               min_length: int = 2, flat: bool = False) -> list[Trajectory]:
+               min_length: int = 2, flat: bool = False, maze: str | None = None) -> list[Trajectory]:
     """Read a Minari dataset of goal-conditioned maze episodes as trajectories of the `expert` morphology, or
     with `flat`, episodes of the expert's standard Gymnasium task (flat observations, e.g. D4RL's MuJoCo sets).
 
-    A maze dataset's observation must be a goal dict (as PointMaze/AntMaze and ours); the dimensions must
-    match what the expert body observes and does, or this says which does not fit.
+    Checked once, here: a maze dataset's observation must be a goal dict (as PointMaze/AntMaze and ours); the
+    dimensions must match what the expert body observes and does; with `maze`, a dataset recorded in an xmorph
+    maze must have been recorded in that one; every value must be finite. The error names the file, and the
+    first offending episode and field.
     """
     import minari
 
     folder = find_dataset(path_or_id)
     dataset = minari.MinariDataset(folder / "data")
+    recorded = dataset.spec.env_spec.id if dataset.spec.env_spec is not None else None
+    if maze is not None and recorded and recorded.startswith("xmorph/") and recorded != env_id(expert, maze):
+        raise XmorphError(f"dataset {folder} was recorded in {recorded}, not in {env_id(expert, maze)} (maze "
+                          f"{maze!r}): record demonstrations in that maze (xmorph demos --maze {maze})")
     if flat:
-        return _load_flat_demos(dataset, folder, expert, min_length)
+        return _checked(_load_flat_demos(dataset, folder, expert, min_length), folder)
     morph = get_morphology(expert)
 
     probe = MazeEnv(morph.name, "umaze")
@@ -302,8 +308,19 @@ def load_demos(path_or_id: str | os.PathLike, expert: str = "point", cell_size: 
             goal_in_observation=morph.goal_in_observation,
             cell_size=cell,
         ))
+    return _checked(trajectories, folder)
+
+
+def _checked(trajectories: list[Trajectory], folder: Path) -> list[Trajectory]:
+    """The trajectories, if there is one and all their values are finite."""
     if not trajectories:
-        raise XmorphError(f"dataset {folder} has no episodes")
+        raise XmorphError(f"dataset {folder} has no episodes (long enough to learn from)")
+    for k, traj in enumerate(trajectories):
+        for name in ("observations", "achieved_goals", "desired_goals", "actions", "rewards"):
+            values = getattr(traj, name)
+            if values is not None and not np.isfinite(values).all():
+                step = int(np.argwhere(~np.isfinite(values))[0][0])
+                raise XmorphError(f"dataset {folder}: episode {k}, {name} at step {step} is not finite")
     return trajectories
 
 
@@ -330,6 +347,4 @@ def _load_flat_demos(dataset, folder: Path, expert: str, min_length: int) -> lis
             actions=np.asarray(ep.actions, dtype=np.float64).reshape(len(ep.actions), -1),
             rewards=np.asarray(ep.rewards, dtype=np.float64), success=np.zeros(len(observations), bool),
             terminated=bool(ep.terminations[-1]), truncated=bool(ep.truncations[-1]), state_dims=state_dims))
-    if not trajectories:
-        raise XmorphError(f"dataset {folder} has no episodes")
     return trajectories

@@ -28,6 +28,7 @@ import copy
 import dataclasses
 import importlib
 import inspect
+import math
 import os
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -383,9 +384,9 @@ def validate_modifiers(modify: Mapping[str, Any], source: str) -> Modifiers:
             raise SpecError(source, f"modify.{kind}", f"unknown modifier; known: {', '.join(MODIFIER_KINDS)}")
         table = {"*": value} if not isinstance(value, Mapping) else dict(value)
         for key, factor in table.items():
-            if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not factor > 0:
+            if isinstance(factor, bool) or not isinstance(factor, (int, float)) or not 0 < factor < math.inf:
                 raise SpecError(source, f"modify.{kind}.{key}" if key != "*" else f"modify.{kind}",
-                                f"must be a positive number, got {factor!r}")
+                                f"must be a finite positive number, got {factor!r}")
             table[key] = float(factor)
         if kind == "segment_length" and "*" in table:
             raise SpecError(source, "modify.segment_length", "needs body names ({body: factor})")

@@ -19,7 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from xmorph.config import Config
+from xmorph.config import Config, ConfigError
 from xmorph.demos import body_states, collect_demonstrations, load_demos
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy
@@ -186,6 +186,11 @@ class ImitationSetup(Config):
     demo_noise: float = 0.1
     """Std of the scripted expert's Gaussian action noise."""
 
+    def __post_init__(self):
+        super().__post_init__()
+        if self.demos is None and self.num_demos < 1:
+            raise ConfigError(f"num_demos must be at least 1 to generate demonstrations, got {self.num_demos}")
+
     def demonstrations(self, seed: int) -> list:
         """The expert's demonstrations for this setup (`expert_demonstrations`)."""
         return expert_demonstrations(self.expert, self.imitator, self.maze, self.demos, self.num_demos,
@@ -200,7 +205,7 @@ def expert_demonstrations(expert: str, imitator: str, maze: str | None, demos: s
     0.11 cells)."""
 
     if demos:
-        return load_demos(demos, expert=expert, flat=not maze)
+        return load_demos(demos, expert=expert, flat=not maze, maze=maze)
     if not maze:
         raise XmorphError("a Gymnasium task needs demonstrations: pass a Minari dataset")
     radius = SUCCESS_RADIUS

@@ -46,6 +46,7 @@ class BCConfig(ImitationSetup):
     """Episodes of the final evaluation."""
 
     def __post_init__(self):
+        super().__post_init__()
         if self.updates < 1:
             raise ConfigError(f"updates must be at least 1, got {self.updates}")
 

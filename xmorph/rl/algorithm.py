@@ -80,6 +80,7 @@ class OnPolicyConfig(Config):
     """Torch's CPU threads; None keeps torch's default. 1 when several runs share a machine."""
 
     def __post_init__(self):
+        super().__post_init__()
         for name in ("steps_per_iteration", "eval_every", "eval_episodes", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
@@ -303,6 +304,8 @@ class OnPolicyAlgorithm(Algorithm):
         elif resume and self._load():
             tqdm.write(f"resumed {self.run.path} at iteration {self.iteration}")
         else:
+            if resume:  # killed before its first checkpoint: start again, without the rows it logged
+                self.run.truncate_metrics(-1)
             self._pretrain()
             self.deployed.restart(self.ac.policy)
             init = self._init_metrics()

@@ -75,6 +75,7 @@ class PPOConfig(Config):
     of the last policy; 0 deploys the last policy (the paper)."""
 
     def __post_init__(self):
+        super().__post_init__()
         if self.lr_schedule not in ("constant", "linear"):
             raise ConfigError(f"lr_schedule must be 'constant' or 'linear', got {self.lr_schedule!r}")
         if not 0.0 <= self.average_decay < 1.0:

@@ -173,7 +173,7 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
             raise ConfigError(f"kl_coef must be >= 0, got {self.kl_coef}")
         if self.sigma <= 0:
             raise ConfigError(f"sigma must be positive, got {self.sigma}")
-        for name in ("explore_steps", "pretrain_rounds", "num_demos"):
+        for name in ("explore_steps", "pretrain_rounds"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.critic_input not in ("state", "transition"):
