@@ -47,10 +47,9 @@ def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray
 def aim_through(relative, min_cells: float):
     """Push subgoals closer than `min_cells` out to that distance, in the same direction (torch or numpy).
 
-    The controller was trained on subgoals at least half a cell away and counts one as reached within 0.15 cells,
-    so it slows down short of a subgoal that is closer than that: the ant hovered 0.1 to 0.4 cells from the maze
-    goal instead of passing within the 0.45 m (0.11 cells) that counts as success. Aiming at a point beyond a
-    close subgoal makes it walk through it instead. 0 leaves subgoals as they are."""
+    A controller trained on subgoals some distance away slows down short of a close one, and can hover near
+    the maze goal without reaching the success radius; aiming beyond a close subgoal makes the body walk through
+    it (docs/why-defaults.md, the cross-body preset). 0 leaves subgoals as they are."""
     if not min_cells:
         return relative
     if isinstance(relative, torch.Tensor):
