@@ -257,14 +257,19 @@ def _step_number(path: Path) -> int:
     return int(re.findall(r"\d+", path.stem)[0])
 
 
+_RUN_FILES = {"config.yaml", ".config.yaml.tmp", "metrics.jsonl", ".metrics.jsonl.tmp", "metrics.csv", "tb",
+              "checkpoints", ".lock"}
+
+
 def _abandoned_start(path: Path) -> bool:
-    """A training run's folder that never reached its first checkpoint (it failed at start-up), and that no
-    process holds: a rerun under the same name may take it over."""
-    config = path / "config.yaml"
-    if not config.is_file() or any((path / "checkpoints").glob("*.pt")):
+    """A training run's folder that never reached its first checkpoint (it failed or was killed at start-up,
+    perhaps while an earlier one was being cleared), and that no process holds: a rerun under the same name may
+    take it over."""
+    if any(p.name not in _RUN_FILES for p in path.iterdir()) or any((path / "checkpoints").glob("*.pt")):
         return False
+    config = path / "config.yaml"
     try:
-        if "method" not in (yaml.safe_load(config.read_text()) or {}):
+        if config.is_file() and "method" not in (yaml.safe_load(config.read_text()) or {}):
             return False  # not a training run (an evaluation folder, say)
     except yaml.YAMLError:
         return False
