@@ -197,6 +197,9 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
     for cell in cells:  # a changed setting is refused before anything runs (each task checks again)
         _reconcile(cell, Path(root) / cell.name)
     started = not ray.is_initialized()
+    # Ray runs task workers at niceness 15 unless told otherwise: here the cells are the job, not background
+    # work, and anything else on the machine would take their CPU (a cluster's nodes read it at `ray start`).
+    os.environ.setdefault("RAY_worker_niceness", "0")
     if started:
         runtime_env = {"env_vars": _user_spec_paths()}
         if address:
