@@ -124,3 +124,22 @@ def test_a_bad_training_field_is_one_line_exit_2_and_leaves_no_run_folder(cli, t
                        *argv)
     assert code == 2 and message in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "runs").exists()
+
+
+def test_an_output_that_cannot_be_written_is_one_line_and_exit_2(cli, tmp_path):
+    (tmp_path / "file").write_text("x")
+    for argv in (["demos", "--expert", "point", "-n", "1", "--out", str(tmp_path / "file")],
+                 ["demos", "--expert", "point", "-n", "1", "--out", "/proc/xmorph-demos"],
+                 ["evaluate", "random", "--episodes", "1", "--out", str(tmp_path / "file")]):
+        code, _, err = cli(*argv)
+        assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, (argv, err)
+
+
+def test_a_policy_of_another_body_is_refused_naming_the_body_it_was_trained_for(cli, tmp_path):
+    from xmorph.rl.policy import GaussianMLPPolicy, policy_entry
+    from xmorph.runs import Run
+
+    run = Run(tmp_path / "run", {"imitator": "point", "maze": "umaze"}, tensorboard=False)
+    run.save_checkpoint({"policy": policy_entry(GaussianMLPPolicy(8, 2, hidden=(16,)))}, step=1)
+    code, _, err = cli("evaluate", str(tmp_path / "run"), "--morphology", "ant", "--episodes", "1")
+    assert code == 2 and "reads 8 inputs, the 'ant' body gives 31: it was trained for 'point'" in err, err

@@ -31,7 +31,7 @@ from xmorph.methods import METHODS, check_fields, for_method, method_class
 from xmorph.morphology import get_morphology, load_morphology_dir
 from xmorph.registry import read_yaml
 from xmorph.rl.algorithm import TrainingDiverged
-from xmorph.rl.policy import load_policy, load_policy_module
+from xmorph.rl.policy import Actor, load_policy, load_policy_module, saved_config
 from xmorph.runs import Run, default_run_name, latest_checkpoint
 from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
 
@@ -302,13 +302,16 @@ def _final_line(metrics: dict[str, Any]) -> str:
 
 
 def cmd_demos(args: argparse.Namespace) -> int:
-
-
     if args.episodes < 1:
-
         raise XmorphError("-n must be at least 1")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise XmorphError(f"--out {out} is a file, not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise XmorphError(f"--out {out}: cannot create it ({exc.strerror})") from None
     if args.expert_policy:
-
         env = xmorph.make_task_env(args.expert)
         expert = load_expert_policy(args.expert_policy)
         demos = collect_demonstrations(env, expert, args.episodes, seed=args.seed, only_successful=False)
@@ -340,24 +343,27 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     run_config: dict[str, Any] = {}
     if run_dir is not None and (run_dir / "config.yaml").is_file():
         run_config = yaml.safe_load((run_dir / "config.yaml").read_text()) or {}
+    trained = run_config or saved_config(args.policy)  # a run folder's, or a model file's (Algorithm.save)
+    trained_for = trained.get("imitator") or trained.get("morphology")
     default_body = args.policy.split(":", 1)[1] if args.policy.startswith("expert:") else "point"
-    morphology = args.morphology or run_config.get("imitator") or run_config.get("morphology") or default_body
-    maze = args.maze or run_config.get("maze") or "umaze"
+    morphology = args.morphology or trained_for or default_body
+    maze = args.maze or trained.get("maze") or "umaze"
     env = xmorph.make_maze_env(morphology, maze)
     policy = load_policy(args.policy, env=env, seed=args.seed)
-    result = evaluate_policy(policy, env, episodes=args.episodes, seed=args.seed)
-    success_radius = env.unwrapped.success_radius
-    env.close()
-
+    if isinstance(policy, Actor):
+        policy.check_fits(env, morphology, trained_for)
     config = {"command": "evaluate", "policy": args.policy, "morphology": morphology, "maze": maze,
               "episodes": args.episodes, "seed": args.seed}
-    if args.out:
+    if args.out:  # the output folder first: an unwritable one is found before the episodes are run
         out = Run(args.out, config, resume=Path(args.out, "config.yaml").is_file())
     elif run_dir is not None:
         out = Run(run_dir, run_config, resume=True) if run_config else Run(run_dir, config, resume=True)
     else:
         safe = args.policy.replace(":", "-").replace("/", "-")
         out = Run(Path(RUNS_DIR) / default_run_name("eval", safe, morphology, maze), config)
+    result = evaluate_policy(policy, env, episodes=args.episodes, seed=args.seed)
+    success_radius = env.unwrapped.success_radius
+    env.close()
     report = {**config, **result.to_dict()}
     out.write_json("evaluation.json", report)
     if args.out or not run_config:  # a training run's metrics are its iterations'; its evaluation.json has this
@@ -446,7 +452,6 @@ def cmd_controller(args: argparse.Namespace) -> int:
         measured = f"--distance {args.distance}"
     print(yaml.safe_dump(result, sort_keys=False).rstrip())
     if args.ship:
-
         blob = torch.load(path, map_location="cpu", weights_only=False)
         info = {"path_following" if args.walks else "reach_accuracy": result,
                 "trained_env_steps": blob.get("env_steps"), "source": str(path), "made_by": _controller_command(cfg),

@@ -97,6 +97,17 @@ class Actor:
     def __call__(self, obs: Any) -> np.ndarray:
         return self._act(obs)
 
+    def check_fits(self, env: gym.Env, body: str, trained_for: str | None = None) -> None:
+        """Refuse an env whose observations this policy cannot read (another body's), naming the body the
+        policy was trained for when it is known."""
+        obs, _ = env.reset(seed=0)
+        width = np.shape(self.module.inputs(obs, self.module.cell_size))[-1]
+        wants = self.module.kwargs["obs_dim"]
+        if width != wants:
+            was = f" it was trained for {trained_for!r}" if trained_for else ""
+            raise XmorphError(f"the policy reads {wants} inputs, the {body!r} body gives {width}:{was}; pass "
+                              f"--morphology {trained_for or 'BODY'}")
+
     @torch.no_grad()
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -161,6 +172,18 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
     if not path.is_file():
         raise XmorphError(f"no policy {text!r}: not 'expert:NAME', 'random', a checkpoint file or a run folder")
     return Actor(load_policy_module(path))
+
+
+def saved_config(spec: str | os.PathLike) -> dict[str, Any]:
+    """The config saved with a model file (`Algorithm.save`), or {} for anything else."""
+    path = Path(spec)
+    if not path.is_file():
+        return {}
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception:  # not a checkpoint: load_policy says so
+        return {}
+    return dict(blob.get("config") or {}) if isinstance(blob, dict) else {}
 
 
 def load_policy_module(path: str | os.PathLike) -> nn.Module:
