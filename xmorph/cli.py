@@ -38,6 +38,15 @@ from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
 RUNS_DIR = "runs"
 
 
+class _DefaultsShown(argparse.ArgumentDefaultsHelpFormatter):
+    """Every option's default in --help, except where there is none to show (None, a switch that is off)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        if action.default in (None, False) or action.default == []:
+            return action.help or ""
+        return super()._get_help_string(action)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="xmorph", description="Cross-morphology imitation learning (SAIL).")
     parser.add_argument("--morphology-dir", action="append", default=[], metavar="DIR",
@@ -47,36 +56,38 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("train", help="train an imitator from an expert's demonstrations (SAIL by default)",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                       formatter_class=_DefaultsShown)
     p.add_argument("--method", choices=sorted(m for m in METHODS if m != "controller"), default="sail",
                    help="the method (ppo: plain PPO on the maze's dense reward, for --imitator)")
     p.add_argument("--expert", default="point", help="the demonstrating morphology")
     p.add_argument("--imitator", default="ant", help="the imitating morphology")
     p.add_argument("--maze", default="umaze", help="maze name, or 'none' for the imitator's standard task")
-    p.add_argument("--demos", default=None, help="a Minari dataset (folder or id); default: generate them")
+    p.add_argument("--demos", default=None, help="a Minari dataset (folder or id); without it, demonstrations "
+                                                  "are generated")
     p.add_argument("--num-demos", type=int, default=None,
-                   help="scripted demonstrations to generate (default: the config's, 50)")
-    p.add_argument("--seed", type=int, default=0)
+                   help="scripted demonstrations to generate (the config's: 50)")
+    p.add_argument("--seed", type=int, default=0, help="seeds everything: data, networks, every iteration")
     p.add_argument("--iterations", type=int, default=None,
-                   help="PPO iterations of steps_per_iteration env steps (default: the config's, 100 for SAIL)")
+                   help="PPO iterations of steps_per_iteration env steps (the config's: 100 for SAIL)")
     p.add_argument("--config", default="auto", metavar="PRESET",
                    help=f"SAIL's preset ({', '.join(list_presets())}; auto: picked from the pair)")
-    p.add_argument("--name", default=None, help="run folder name under --runs-dir (default: generated)")
-    p.add_argument("--runs-dir", default=RUNS_DIR)
+    p.add_argument("--name", default=None, help="run folder name under --runs-dir (without it, one is made up "
+                                                "from the method, the bodies and the time)")
+    p.add_argument("--runs-dir", default=RUNS_DIR, help="where run folders are made")
     p.add_argument("--resume", metavar="RUN", default=None, help="continue a killed run from its last checkpoint")
     p.add_argument("--threads", type=int, default=None,
-                   help="torch CPU threads (default: torch's; use 1 when runs share a machine)")
+                   help="torch CPU threads (without it, torch's choice; use 1 when runs share a machine)")
     p.add_argument("--controller", default=None,
-                   help="SAIL across bodies: the imitator's goal-conditioned controller (default: the one shipped "
-                        "with it; if none is, one is trained first)")
+                   help="SAIL across bodies: the imitator's goal-conditioned controller (without it, the one "
+                        "shipped with the body; if none is, one is trained first)")
     p.add_argument("--controller-steps", type=int, default=None,
-                   help="env steps for training a controller when none is shipped (default: the config's, 2M)")
+                   help="env steps for training a controller when none is shipped (the config's: 2M)")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="any config field, e.g. --set beta=0.01 or --set ppo.target_kl=0.02 (repeatable; YAML "
                         "values)")
     g = p.add_argument_group("SAIL's ablations (paper Table 3 and Figure 4)")
     g.add_argument("--predictor", choices=["vae", "mlp"], default=None,
-                   help="state predictor (default: the preset's)")
+                   help="state predictor (without it, the preset's)")
     g.add_argument("--beta", type=float, default=None, help="beta of the beta-VAE")
     g.add_argument("--sigma", type=float, default=None, help="std of the action prior")
     g.add_argument("--kl-coef", type=float, default=None, help="lambda, weight of the KL prior")
