@@ -69,8 +69,9 @@ def test_disabled_swimmer_first_segment_short_last_long():
 
 
 def test_the_authors_swimmer_bodies_in_benchmarks():
-    """benchmarks/bodies holds the heavy and disabled swimmers of the authors' code, which docs/experiments/mismatch.md measures
-    beside the appendix's: density x3 and gear x2; the first segment x0.8 and the last x1.2."""
+    """benchmarks/bodies holds the heavy and disabled swimmers of the authors' code, which
+    docs/experiments/mismatch.md measures beside the appendix's: density x3 and gear x2; the first segment x0.8
+    and the last x1.2."""
     from pathlib import Path
 
     from xmorph.morphology import morphology_from_dict

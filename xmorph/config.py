@@ -197,7 +197,8 @@ def _describe(options: list[Any]) -> str:
     for option in options:
         if typing.get_origin(option) is tuple:
             item = (typing.get_args(option) or (Any,))[0]
-            out.append(f"a list of {names.get(item, 'values').replace('an integer', 'integers').replace('a number', 'numbers')}")
+            plural = {int: "integers", float: "numbers", str: "strings"}.get(item, "values")
+            out.append(f"a list of {plural}")
         else:
             out.append(names.get(option, getattr(option, "__name__", str(option))))
     return " or ".join(out)
