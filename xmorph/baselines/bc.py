@@ -118,6 +118,7 @@ class BC(Algorithm):
             task.close()
             self.run.close()
         self._policy = ac.policy
+        self._actor = None
         return self
 
     def evaluate(self, episodes: int | None = None) -> dict[str, Any]:

@@ -102,6 +102,7 @@ class Algorithm:
         self.config = self._make_config(config, overrides)
         self.run: Run | None = None
         self._policy: torch.nn.Module | None = None
+        self._actor: Actor | None = None
 
     @classmethod
     def _make_config(cls, config: Config | Mapping[str, Any] | None, overrides: Mapping[str, Any]) -> Config:
@@ -137,11 +138,13 @@ class Algorithm:
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
         """The policy's action for one observation or a batch (Stable-Baselines3's `predict`, so its
         `evaluate_policy` runs an xmorph model): the mean action if `deterministic`, else a sample."""
-        return Actor(self.policy).predict(observation, state, episode_start, deterministic)
+        return self.actor().predict(observation, state, episode_start, deterministic)
 
     def actor(self) -> Actor:
         """The deployed policy as ``actor(obs) -> action`` on frozen weights (fast per-step acting)."""
-        return Actor(self.policy)
+        if self._actor is None or self._actor.module is not self.policy:
+            self._actor = Actor(self.policy)
+        return self._actor
 
     # ---- files ---------------------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike) -> Path:
@@ -271,6 +274,7 @@ class OnPolicyAlgorithm(Algorithm):
             self.run.close()
             self._close()
         self._policy = self.deployed.policy
+        self._actor = None  # its frozen copy would hold the weights before this training
         return self
 
     def build(self, run_dir: str | os.PathLike | None = None, resume: bool = False) -> None:

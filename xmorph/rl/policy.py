@@ -92,9 +92,11 @@ class Actor:
 
     def __init__(self, module: nn.Module):
         self.module = module
-        self._act = module.frozen_act()
+        self._act = None
 
     def __call__(self, obs: Any) -> np.ndarray:
+        if self._act is None:  # the numpy copy is made once, on the first step
+            self._act = self.module.frozen_act()
         return self._act(obs)
 
     def check_fits(self, env: gym.Env, body: str, trained_for: str | None = None) -> None:
