@@ -14,9 +14,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+ITERATIONS = 6
 SETTINGS = {"explore_steps": 300, "steps_per_iteration": 128, "predictor_epochs": 2, "inverse_pretrain_updates": 50,
             "pretrain_updates": 50, "inverse_updates": 20, "eval_episodes": 1, "eval_every": 2, "hidden": [16],
             "checkpoint_every": 1}
+# Where the ten kills land. "pretrain": a fraction of the time a fresh start takes to its first metrics line.
+# A number: once the metrics hold that many lines, within half the shortest iteration, so that at least the last
+# iteration is still to run. The kills follow the run's own progress, not the clock, so a faster or a busier
+# machine moves them with it.
+KILLS = ["pretrain", "pretrain", "pretrain", 1, 1, 2, 2, 3, 4, 4]
 
 
 def _command(runs: Path, name: str) -> list[str]:
@@ -24,8 +30,13 @@ def _command(runs: Path, name: str) -> list[str]:
     if (run / "config.yaml").is_file():
         return [sys.executable, "-m", "xmorph.cli", "train", "--resume", str(run)]
     return [sys.executable, "-m", "xmorph.cli", "train", "--expert", "point", "--imitator", "point",
-            "--iterations", "6", "--num-demos", "2", "--threads", "1", "--runs-dir", str(runs), "--name", name,
-            *[f"--set={k}={v}" for k, v in SETTINGS.items()]]
+            "--iterations", str(ITERATIONS), "--num-demos", "2", "--threads", "1", "--runs-dir", str(runs),
+            "--name", name, *[f"--set={k}={v}" for k, v in SETTINGS.items()]]
+
+
+def _lines(run: Path) -> int:
+    path = run / "metrics.jsonl"
+    return path.read_bytes().count(b"\n") if path.is_file() else 0
 
 
 def _rows(run: Path) -> list[dict]:
@@ -33,27 +44,52 @@ def _rows(run: Path) -> list[dict]:
     return [{k: v for k, v in r.items() if "seconds" not in k} for r in rows]
 
 
+def _start(runs: Path, name: str, env: dict, log: Path) -> subprocess.Popen:
+    with log.open("wb") as err:
+        return subprocess.Popen(_command(runs, name), env=env, stdout=subprocess.DEVNULL, stderr=err)
+
+
+def _wait(proc: subprocess.Popen, until, log: Path, timeout: float = 600.0) -> None:
+    """Poll until `until()` holds; the process must not end meanwhile."""
+    deadline = time.monotonic() + timeout
+    while not until():
+        assert proc.poll() is None, f"exit {proc.returncode}: {log.read_text()[-2000:]}"
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.02)
+
+
 def test_killed_ten_times_and_resumed_ends_as_one_never_interrupted(tmp_path):
     env = {**os.environ, "XMORPH_CACHE": str(tmp_path / "cache")}
-    subprocess.run(_command(tmp_path, "whole"), env=env, check=True, capture_output=True, timeout=600)
+    whole, killed, log = tmp_path / "whole", tmp_path / "killed", tmp_path / "stderr.log"
+
+    # The uninterrupted run, timed line by line: when its first line came, and its shortest iteration.
+    began = time.monotonic()
+    proc = _start(tmp_path, "whole", env, log)
+    seen = []
+    while proc.poll() is None or len(seen) < _lines(whole):
+        while len(seen) < _lines(whole):
+            seen.append(time.monotonic() - began)
+        time.sleep(0.02)
+    assert proc.returncode == 0, log.read_text()[-2000:]
+    assert len(seen) == ITERATIONS + 1
+    first_line, shortest = seen[0], float(np.min(np.diff(seen)))
+
     rng = np.random.default_rng(0)
-    kills = 0
-    for _ in range(30):  # at most: every start but the last is killed
-        proc = subprocess.Popen(_command(tmp_path, "killed"), env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE)
-        if kills < 10:
-            time.sleep(rng.uniform(2.0, 9.0))  # past the imports, anywhere in the run
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGKILL)
-                kills += 1
-        _, err = proc.communicate(timeout=600)
-        if proc.returncode == 0:
-            break
-        assert proc.returncode == -signal.SIGKILL, err.decode()[-2000:]  # killed, not failed
-    assert kills == 10 and proc.returncode == 0
-    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    for where in KILLS:
+        proc = _start(tmp_path, "killed", env, log)
+        if where == "pretrain":
+            time.sleep(rng.uniform(0.3, 0.9) * first_line)
+        else:
+            _wait(proc, lambda: _lines(killed) >= where, log)
+            time.sleep(rng.uniform(0.0, 0.5) * shortest)
+        assert proc.poll() is None, f"ended before its kill: exit {proc.returncode}: {log.read_text()[-2000:]}"
+        proc.send_signal(signal.SIGKILL)
+        assert proc.wait(timeout=60) == -signal.SIGKILL
+    proc = _start(tmp_path, "killed", env, log)
+    assert proc.wait(timeout=600) == 0, log.read_text()[-2000:]
+
     rows = _rows(killed)
-    assert [r["step"] for r in rows] == list(range(7))  # every line once
+    assert [r["step"] for r in rows] == list(range(ITERATIONS + 1))  # every line once
     assert rows == _rows(whole)
     a = torch.load(whole / "checkpoints" / "latest.pt", weights_only=False)
     b = torch.load(killed / "checkpoints" / "latest.pt", weights_only=False)
