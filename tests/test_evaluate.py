@@ -58,3 +58,25 @@ def test_frozen_act_equals_predict_and_predict_takes_batches():
     np.testing.assert_allclose(actions[0], action, atol=1e-6)
     sampled, _ = Actor(policy).predict(obs, deterministic=False)
     assert sampled.shape == (8,) and not np.allclose(sampled, action)
+
+
+def test_a_time_limit_too_short_for_the_body_is_warned_once(recwarn):
+    """The point expert needs about 150 steps across the U-maze; a maze that gives it 60 scores every episode
+    a failure, and says why."""
+    import gymnasium as gym
+
+    from xmorph.registration import env_id
+
+    maze = xmorph.register_maze(name="umaze_short_limit", map=[list(row) for row in xmorph.get_maze("umaze").map],
+                                max_episode_steps={"default": 60})
+    env = gym.make(env_id("point", maze.name))
+    for _ in range(2):
+        result = evaluate_policy(make_expert("point", env, seed=0), env, episodes=5, progress=False)
+    assert result.success_rate == 0.0
+    messages = [str(w.message) for w in recwarn if "time limit may be too short" in str(w.message)]
+    assert len(messages) == 1 and "60 steps" in messages[0], messages
+    recwarn.clear()
+    env = xmorph.make_maze_env("point", "umaze")  # long enough for the expert; a random walk gets nowhere
+    evaluate_policy(make_expert("point", env, seed=0), env, episodes=3, progress=False)
+    evaluate_policy(RandomPolicy(env.action_space, seed=0), env, episodes=3, progress=False)
+    assert not [str(w.message) for w in recwarn if "time limit" in str(w.message)]

@@ -212,8 +212,8 @@ def swimmer_expert_demos(tmp_path_factory) -> str:
     from xmorph.registration import make_task_env
 
     env = make_task_env("swimmer")
-    demos = collect_demonstrations(env, load_expert_policy(EXPERTS_DIR / "swimmer" / "expert.zip"), 2, only_successful=False,
-                                   progress=False)
+    demos = collect_demonstrations(env, load_expert_policy(EXPERTS_DIR / "swimmer" / "expert.zip"), 2,
+                                   only_successful=False, progress=False)
     return str(save_minari(demos, "test/swimmer-expert-v0", env, tmp_path_factory.mktemp("data")))
 
 
@@ -335,8 +335,8 @@ def test_a_reward_that_turns_nan_stops_training_with_the_iteration_and_the_last_
 
 
 def test_a_run_killed_before_its_first_checkpoint_starts_again_without_its_rows(tmp_path, monkeypatch):
-    """Killed after logging its init (step 0) but before the first checkpoint was written: resumed, it
-    pre-trains again and its metrics read 0, 1, ... once each."""
+    """Killed after logging its init (step 0) but before the first checkpoint was written: resumed, it goes on
+    from its pre-training checkpoint and its metrics read 0, 1, ... once each."""
     cfg = SAILConfig(**{**TINY, "iterations": 2, "checkpoint_every": 1})
     original = SAIL._save
 
@@ -349,3 +349,43 @@ def test_a_run_killed_before_its_first_checkpoint_starts_again_without_its_rows(
     monkeypatch.setattr(SAIL, "_save", original)
     SAIL().learn(run_dir=tmp_path / "r", resume=True, progress=False)
     assert [r["step"] for r in Run(tmp_path / "r", resume=True).metrics()] == [0, 1, 2]
+
+
+@pytest.mark.parametrize("stage", ["inverse", "policy"])
+def test_a_run_killed_in_pretraining_resumes_at_the_step_it_was_in(tmp_path, monkeypatch, stage):
+    """Killed inside a pre-training step: resumed, it does not redo the steps before it, and it ends as a run
+    never interrupted."""
+    cfg = SAILConfig(**{**TINY, "iterations": 2, "checkpoint_every": 1})
+    SAIL(cfg).learn(run_dir=tmp_path / "straight", progress=False)
+    calls = []
+    originals = {name: getattr(SAIL, f"pretrain_{name}") for name in
+                 ("state_predictor", "inverse_dynamics", "policy")}
+
+    def counted(name):
+        def step(self):
+            calls.append(name)
+            if name.startswith(stage) and calls.count(name) == 1:
+                raise KeyboardInterrupt  # as if the process died in this step
+            return originals[name](self)
+        return step
+
+    for name in originals:
+        monkeypatch.setattr(SAIL, f"pretrain_{name}", counted(name))
+    with pytest.raises(KeyboardInterrupt):
+        SAIL(cfg).learn(run_dir=tmp_path / "killed", progress=False)
+    assert (tmp_path / "killed" / "checkpoints" / "pretrain.pt").is_file()
+    done_before = list(calls)
+    SAIL().learn(run_dir=tmp_path / "killed", resume=True, progress=False)
+    resumed = calls[len(done_before):]
+    assert resumed == [n for n in originals if n not in done_before or n.startswith(stage)], resumed
+    assert not (tmp_path / "killed" / "checkpoints" / "pretrain.pt").exists()  # the first checkpoint replaced it
+    a = torch.load(tmp_path / "straight" / "checkpoints" / "latest.pt", weights_only=False)
+    b = torch.load(tmp_path / "killed" / "checkpoints" / "latest.pt", weights_only=False)
+    for part in ("actor_critic", "predictor", "inverse", "critic"):
+        for key in a[part]:
+            torch.testing.assert_close(a[part][key], b[part][key], rtol=0, atol=0)
+    assert b["pretrain_env_steps"] == a["pretrain_env_steps"]
+    _, _, rows_a = _evals(tmp_path / "straight")
+    _, _, rows_b = _evals(tmp_path / "killed")
+    strip = lambda rows: [{k: v for k, v in r.items() if "seconds" not in k} for r in rows]  # noqa: E731
+    assert strip(rows_a) == strip(rows_b)

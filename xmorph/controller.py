@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -349,11 +350,10 @@ class GoalController(OnPolicyAlgorithm):
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 
-    def _pretrain(self) -> None:
+    def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
         if self.config.init_from:
-            _warm_start(self.ac, self.config.init_from)
-        else:
-            fit_inputs_on_random_policy(self.env, self.ac, self.inputs, self.config.seed)
+            return [("warm_start", lambda: _warm_start(self.ac, self.config.init_from))]
+        return [("inputs", lambda: fit_inputs_on_random_policy(self.env, self.ac, self.inputs, self.config.seed))]
 
     def _rollout_metrics(self, rollout: Rollout) -> dict[str, float]:
         return {"flips_per_episode": float(rollout.terminated.sum()) / max(int(rollout.episode_end.sum()), 1),

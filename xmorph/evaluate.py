@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -71,8 +72,11 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         policy = policy.actor()
     trajectories: list[Trajectory] = []
     returns, lengths, to_goal, cell, flips = [], [], [], [], []
+    trajectories_seen: list[Trajectory] = []  # up to 20, for the time-limit check
     for k in tqdm(range(episodes), desc="evaluate", unit="ep", disable=not progress, leave=False):
         traj = rollout(env, policy, seed=seed + k)
+        if len(trajectories_seen) < 20:
+            trajectories_seen.append(traj)
         returns.append(float(traj.rewards.sum()))
         lengths.append(len(traj))
         cell.append(bool(traj.goal_cell_reached.any()))
@@ -82,6 +86,8 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         if keep_trajectories:
             trajectories.append(traj)
     successes = len(to_goal)
+    if successes == 0 and trajectories_seen:
+        warn_if_time_limit_too_short(env, trajectories_seen)
     return EvalResult(
         episodes=episodes,
         successes=successes,
@@ -96,6 +102,34 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         seed=seed,
         trajectories=trajectories,
     )
+
+
+_WARNED_TIME_LIMITS: set[tuple[str, int]] = set()
+
+
+def warn_if_time_limit_too_short(env: gym.Env, trajectories: list[Trajectory]) -> bool:
+    """Warn (once per env id and limit) when these maze episodes, none of which reached the goal, all ran out
+    of the time limit, most of them a third of the way to the goal or more: the body is likely too slow for the
+    maze's time limit, and training would score every episode a failure."""
+    limit = getattr(env.spec, "max_episode_steps", None)
+    maze = getattr(env.unwrapped, "maze_spec", None)
+    if (limit is None or maze is None or (env.spec.id, limit) in _WARNED_TIME_LIMITS
+            or any(t.succeeded or t.flipped or not t.truncated for t in trajectories)):
+        return False
+
+    def cells_left(t: Trajectory, k: int) -> int:  # along the maze's corridors, not through its walls
+        return len(maze.shortest_path(maze.cell_of(t.positions[k]), maze.cell_of(t.desired_goals[k] / t.cell_size)))
+
+    start = np.array([cells_left(t, 0) for t in trajectories])
+    end = np.array([cells_left(t, -1) for t in trajectories])
+    if np.mean((end > 0) & (start - end >= (start - 1) / 3)) < 0.5:  # most got a third of the way or more
+        return False
+    _WARNED_TIME_LIMITS.add((env.spec.id, limit))
+    warnings.warn(f"{env.spec.id}: no episode reached the goal and every one ran out of its {limit} steps, most "
+                  f"of them a third of the way or more ({float(np.mean(end)):.1f} of {float(np.mean(start)):.1f} "
+                  f"cells of the path left on average): the time limit may be too short for this body. A maze's "
+                  f"YAML sets it per body (max_episode_steps: {{body: steps}}).", stacklevel=3)
+    return True
 
 
 def plot_trajectories(maze: Maze, trajectories: list[Trajectory], path: str | os.PathLike,

@@ -43,6 +43,10 @@ class Stateful(Protocol):
     def load_state_dict(self, state: dict[str, Any]) -> Any: ...
 
 
+PRETRAIN_CHECKPOINT = "pretrain.pt"
+"""A run's checkpoint between steps of its pre-training, removed by its first iteration's checkpoint."""
+
+
 def default_run_name(*parts: str) -> str:
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     return "-".join([p for p in parts if p] + [stamp])
@@ -183,15 +187,10 @@ class Run:
         return path
 
     def save_checkpoint(self, state: dict[str, Any], step: int, keep: int = 3) -> Path:
-        """Save `state` as step_<step>.pt and latest.pt; keep the newest `keep` step files."""
+        """Save `state` as step_<step>.pt and latest.pt; keep the newest `keep` step files. The first one
+        supersedes the pre-training checkpoint."""
         folder = self.path / "checkpoints"
-        path = folder / f"step_{int(step):09d}.pt"
-        tmp = folder / f".step_{int(step):09d}.pt.tmp"
-        with open(tmp, "wb") as f:
-            torch.save({**state, "step": int(step)}, f)
-            f.flush()
-            os.fsync(f.fileno())  # on disk before the rename makes it the checkpoint
-        os.replace(tmp, path)
+        path = _durable_save({**state, "step": int(step)}, folder / f"step_{int(step):09d}.pt")
         latest_tmp = folder / ".latest.pt.tmp"
         latest_tmp.unlink(missing_ok=True)
         try:
@@ -201,8 +200,32 @@ class Run:
         os.replace(latest_tmp, folder / "latest.pt")
         for old in sorted(folder.glob("step_*.pt"))[:-keep]:
             old.unlink()
+        (folder / PRETRAIN_CHECKPOINT).unlink(missing_ok=True)
         _fsync_dir(folder)
         return path
+
+    def save_pretrain_state(self, parts: Mapping[str, Stateful], **values: Any) -> Path:
+        """Checkpoint a trainer between two steps of its pre-training (before its first iteration)."""
+        folder = self.path / "checkpoints"
+        path = _durable_save({**{name: part.state_dict() for name, part in parts.items()}, **values},
+                             folder / PRETRAIN_CHECKPOINT)
+        _fsync_dir(folder)
+        return path
+
+    def load_pretrain_state(self, parts: Mapping[str, Stateful]) -> dict[str, Any] | None:
+        """Load the pre-training checkpoint into `parts`; None when there is none or it is torn (a torn one
+        means pre-training starts again)."""
+        path = self.path / "checkpoints" / PRETRAIN_CHECKPOINT
+        if not path.is_file():
+            return None
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=False)
+        except Exception as exc:  # a torn file raises whatever its unpickling meets
+            warnings.warn(f"{path} is unreadable ({type(exc).__name__}); pre-training starts again", stacklevel=2)
+            return None
+        for name, part in parts.items():
+            part.load_state_dict(state[name])
+        return state
 
     def load_checkpoint(self) -> dict[str, Any] | None:
         """The latest checkpoint; a torn or unreadable latest.pt falls back to the newest intact step_<N>.pt."""
@@ -281,6 +304,17 @@ def _abandoned_start(path: Path) -> bool:
             except BlockingIOError:
                 return False
     return True
+
+
+def _durable_save(state: dict[str, Any], path: Path) -> Path:
+    """torch.save through a temporary file, fsynced before the rename makes it `path`."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "wb") as f:
+        torch.save(state, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    return path
 
 
 def _fsync_dir(folder: Path) -> None:

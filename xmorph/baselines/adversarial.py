@@ -12,7 +12,7 @@ bring their discriminator.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -91,7 +91,10 @@ class AdversarialImitation(OnPolicyAlgorithm):
         self.deployed = PolicyAverage(self.ac.policy, cfg.ppo.average_decay)
         self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.disc_lr)
 
-    def _pretrain(self) -> None:
+    def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
+        return [("bc" if self.config.bc_init else "inputs", self._fit_inputs_and_clone)]
+
+    def _fit_inputs_and_clone(self) -> None:
         self.ac.policy.normalizer.fit(np.concatenate([d.policy_inputs() for d in self.demos]))
         if self.config.bc_init:
             behavioural_cloning(self.demos, self.ac, BCConfig(updates=self.config.bc_updates, seed=self.config.seed))

@@ -8,6 +8,7 @@ goal. Evaluation is on the standard, terminating task.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -65,8 +66,8 @@ class PPO(OnPolicyAlgorithm):
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 
-    def _pretrain(self) -> None:
-        fit_inputs_on_random_policy(self.env, self.ac, self.inputs, self.config.seed)
+    def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
+        return [("inputs", lambda: fit_inputs_on_random_policy(self.env, self.ac, self.inputs, self.config.seed))]
 
     def evaluate(self, policy: torch.nn.Module | None = None, episodes: int | None = None) -> dict[str, Any]:
         policy = self.deployed.policy if policy is None else policy

@@ -11,7 +11,8 @@ seeding, collection, the PPO update with its optional KL prior, the evaluation s
 logging. A method supplies what differs through a few hooks:
 
     _setup()                    build the task, demonstrations and networks (sets ac, deployed, optimizer)
-    _pretrain()                 a fresh run's start (SAIL: f, g, and the policy onto the prior)
+    _pretrain_stages()          a fresh run's start as named steps, each checkpointed (SAIL: f, g, the policy)
+    pretrain_attributes         attributes a pre-training checkpoint keeps besides the parts (e.g. data)
     _init_metrics()             what to log at step 0 (the "init" score), or None
     _rewards(rollout, gen)      the rewards PPO maximises, and metrics (SAIL: the Wasserstein critic)
     _between(rollout, rng)      work after the rewards and before PPO (SAIL: refit g)
@@ -190,6 +191,8 @@ class OnPolicyAlgorithm(Algorithm):
     """The progress bar's name."""
     postfix: ClassVar[str] = "success_rate"
     """The evaluation metric the progress bar shows."""
+    pretrain_attributes: ClassVar[tuple[str, ...]] = ()
+    """Attributes that pre-training makes and a pre-training checkpoint keeps besides the parts."""
 
     ac: ActorCritic
     optimizer: torch.optim.Optimizer
@@ -206,8 +209,11 @@ class OnPolicyAlgorithm(Algorithm):
     def _setup(self) -> None:
         raise NotImplementedError
 
-    def _pretrain(self) -> None:
-        """A fresh run's start, before the first iteration."""
+    def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
+        """A fresh run's start, before the first iteration, as (name, step) pairs. Each step is checkpointed
+        when it ends, so a run killed in pre-training resumes at the step it was in; a step must therefore draw
+        its randomness from the seed alone, not from what an earlier step left in a generator."""
+        return []
 
     def _init_metrics(self) -> dict[str, Any] | None:
         return None
@@ -308,9 +314,14 @@ class OnPolicyAlgorithm(Algorithm):
         elif resume and self._load():
             tqdm.write(f"resumed {self.run.path} at iteration {self.iteration}")
         else:
-            if resume:  # killed before its first checkpoint: start again, without the rows it logged
+            if resume:  # killed before its first checkpoint: go on from its pre-training, without its rows
                 self.run.truncate_metrics(-1)
-            self._pretrain()
+            done = self._load_pretrain() if resume else 0
+            stages = self._pretrain_stages()
+            for k, (name, stage) in enumerate(stages[done:], start=done):
+                with self._timed(f"pretrain_{name}"):
+                    stage()
+                self._save_pretrain(k + 1)
             self.deployed.restart(self.ac.policy)
             init = self._init_metrics()
             if init is not None:
@@ -393,6 +404,23 @@ class OnPolicyAlgorithm(Algorithm):
         return self.run.save_training_state(self.iteration, self._all_parts(),
                                             policy=policy_entry(self.deployed.policy), iteration=self.iteration,
                                             env_steps=self.env_steps, timings=self.timings, **self._counters())
+
+    def _save_pretrain(self, stages_done: int) -> None:
+        kept = {name: getattr(self, name, None) for name in self.pretrain_attributes}
+        self.run.save_pretrain_state(self._all_parts(), stages_done=stages_done, timings=self.timings,
+                                     **self._counters(), **kept)
+
+    def _load_pretrain(self) -> int:
+        """Restore the last pre-training checkpoint; the number of stages it had done (0 without one)."""
+        state = self.run.load_pretrain_state(self._all_parts())
+        if state is None:
+            return 0
+        self.timings = dict(state["timings"])
+        self._load_counters(state)
+        for name in self.pretrain_attributes:
+            setattr(self, name, state[name])
+        tqdm.write(f"resumed {self.run.path} in pre-training, after {state['stages_done']} of its steps")
+        return state["stages_done"]
 
     def _load(self) -> bool:
         state = self.run.load_training_state(self._all_parts())

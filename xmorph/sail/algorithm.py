@@ -19,7 +19,7 @@ names one; the run's resolved config records which, and every value it set.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -206,6 +206,7 @@ class SAIL(OnPolicyAlgorithm):
     config_class: ClassVar[type[SAILConfig]] = SAILConfig
     name: ClassVar[str] = "sail"
     label: ClassVar[str] = "SAIL"
+    pretrain_attributes: ClassVar[tuple[str, ...]] = ("_explored_states", "_explored_obs")
     config: SAILConfig
 
     def __init__(self, config: SAILConfig | Mapping[str, Any] | None = None, **overrides: Any):
@@ -293,14 +294,10 @@ class SAIL(OnPolicyAlgorithm):
         return str(latest_checkpoint(run_dir))
 
     # ---- pre-training (Algorithm 1, lines 1-3) -------------------------------------------------------------
-    def _pretrain(self) -> None:
+    def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
         # f before g: the two are independent for one body, and a goal-conditioned g explores by the prior.
-        with self._timed("pretrain_predictor"):
-            self.pretrain_state_predictor()
-        with self._timed("pretrain_inverse"):
-            self.pretrain_inverse_dynamics()
-        with self._timed("pretrain_policy"):
-            self.pretrain_policy()
+        return [("predictor", self.pretrain_state_predictor), ("inverse", self.pretrain_inverse_dynamics),
+                ("policy", self.pretrain_policy)]
 
     def _init_metrics(self) -> dict[str, Any]:
         init = self.evaluate()
