@@ -79,7 +79,7 @@ def main() -> None:
     trainer.learn(run_dir=run_dir, progress=False)
     cfg = trainer.config
     phases = ("collect", "critic", "inverse", "ppo")
-    per_iteration = {k: trainer.timings[k] / args.iterations for k in phases}
+    per_iteration = {k: trainer.timings.get(k, 0.0) / args.iterations for k in phases}
     total = sum(per_iteration.values())
     collect_rate = cfg.steps_per_iteration / per_iteration["collect"]
     labelling = reward_labelling()

@@ -34,7 +34,7 @@ def worker(threads: int, iterations: int) -> dict[str, float]:
                  checkpoint_every=10**6, value_warmup=0, torch_threads=threads)
     model.learn(run_dir=run_dir, progress=False)
     shutil.rmtree(run_dir.parent)
-    per_phase = {k: model.timings[k] / iterations for k in PHASES}
+    per_phase = {k: model.timings.get(k, 0.0) / iterations for k in PHASES}  # no "inverse": g is fixed
     return {"seconds_per_iteration": sum(per_phase.values()), **{f"{k}_seconds": v for k, v in per_phase.items()}}
 
 
@@ -63,7 +63,7 @@ def main() -> None:
     for condition, busy in (("alone", False), ("beside_a_busy_process", True)):
         timed = {threads: measure(threads, args.iterations, busy) for threads in (1, 2)}
         result[condition] = {"1_thread": timed[1], "2_threads": timed[2],
-                             "ratio_2_to_1": {k: timed[2][k] / timed[1][k] for k in timed[1]}}
+                             "ratio_2_to_1": {k: timed[2][k] / timed[1][k] for k in timed[1] if timed[1][k]}}
         one, two = timed[1]["seconds_per_iteration"], timed[2]["seconds_per_iteration"]
         print(f"{condition}: 1 thread {one:.2f} s/iteration, 2 threads {two:.2f} s ({two / one:.2f}x)")
     print(f"wrote {write_result('threads', result)}")

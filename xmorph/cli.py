@@ -76,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs-dir", default=RUNS_DIR, help="where run folders are made")
     p.add_argument("--resume", metavar="RUN", default=None, help="continue a killed run from its last checkpoint")
     p.add_argument("--threads", type=int, default=None,
-                   help="torch CPU threads (without it, torch's choice; use 1 when runs share a machine)")
+                   help="torch CPU threads (default 1; 0: torch's choice, one per core)")
     p.add_argument("--controller", default=None,
                    help="SAIL across bodies: the imitator's goal-conditioned controller (without it, the one "
                         "shipped with the body; if none is, one is trained first)")
@@ -478,7 +478,9 @@ def cmd_controller(args: argparse.Namespace) -> int:
 def _controller_config(args: argparse.Namespace) -> ControllerConfig:
     """The ControllerConfig an `xmorph controller train` command line asks for (`--steps` env steps in all)."""
     fields = {name: getattr(args, name) for name in _CONTROLLER_FLAGS}
-    cfg = ControllerConfig.from_dict(merge({**fields, "torch_threads": args.threads}, parse_overrides(args.set)))
+    if args.threads is not None:
+        fields["torch_threads"] = args.threads
+    cfg = ControllerConfig.from_dict(merge(fields, parse_overrides(args.set)))
     return cfg.replace(iterations=max(1, args.steps // cfg.steps_per_iteration))
 
 

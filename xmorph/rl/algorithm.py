@@ -77,8 +77,9 @@ class OnPolicyConfig(Config):
     """Checkpoint every this many iterations (and after the last)."""
     min_log_std: float | None = None
     """Floor of the policy's log-std after each update (keeps PPO exploring); None: no floor."""
-    torch_threads: int | None = None
-    """Torch's CPU threads; None keeps torch's default. 1 when several runs share a machine."""
+    torch_threads: int | None = 1
+    """Torch's CPU threads (None or 0: torch's choice, one per core). One by default: a second thread gains
+    little for networks this small and costs much when another process keeps a core busy (docs/why-defaults.md)."""
 
     def __post_init__(self):
         super().__post_init__()
