@@ -76,7 +76,7 @@ def main() -> None:
                                                  .read_text()).get("trained_env_steps"),
               "seconds_per_phase": last["timings"], "wall_seconds_this_invocation": wall, "learning_curve": curve}
     path = write_result(name, result)
-    save_policy(final_policy, RESULTS / f"{name}_policy.pt")
+    save_policy(final_policy, RESULTS / f"{name}_policy.pt", config=model.config_record())
     _plot(curve, RESULTS / f"{name}.png")
     print(f"init: {init.summary()}\nfinal: {final.summary()}\nwrote {path}")
 

@@ -157,19 +157,20 @@ def test_expert_train_then_demos_from_it(cli, tmp_path):
     from xmorph.demos import load_demos
 
     code, out, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
-                         "--out", str(tmp_path / "expert"), "--hyper", "gamma=0.999", "--hyper", "n_steps=128")
+                         "--out", str(tmp_path / "expert"), "--set", "gamma=0.999", "--set", "n_steps=128")
     assert code == 0, err
     info = json.loads((tmp_path / "expert" / "expert.json").read_text())
     assert info["algorithm"] == "ppo" and info["task"] == "Swimmer-v5" and "mean_return" in info["evaluation"]
-    assert info["algorithm_kwargs"] == {"gamma": 0.999, "n_steps": 128} and "--hyper gamma=0.999" in info["made_by"]
+    assert info["algorithm_kwargs"] == {"gamma": 0.999, "n_steps": 128} and "--set gamma=0.999" in info["made_by"]
     code, out, err = cli("demos", "--expert", "swimmer", "--expert-policy", str(tmp_path / "expert" / "expert.zip"),
                          "-n", "2", "--out", str(tmp_path / "data"))
     assert code == 0, err
     demos = load_demos(tmp_path / "data", expert="swimmer", flat=True)
     assert len(demos) == 2 and demos[0].states.shape[1] == 8
-    code, out, err = cli("expert", "evaluate", str(tmp_path / "expert" / "expert.zip"), "--morphology",
-                         "light_swimmer", "--episodes", "1")
-    assert code == 0 and "mean_return" in out
+    code, out, err = cli("evaluate", str(tmp_path / "expert" / "expert.zip"), "--morphology", "light_swimmer",
+                         "--episodes", "1", "--out", str(tmp_path / "eval"))
+    assert code == 0 and "return" in out, err
+    assert json.loads((tmp_path / "eval" / "evaluation.json").read_text())["morphology"] == "light_swimmer"
 
 
 def test_expert_training_checkpoints_and_resumes(tmp_path, capsys):

@@ -143,3 +143,27 @@ def test_a_policy_of_another_body_is_refused_naming_the_body_it_was_trained_for(
     run.save_checkpoint({"policy": policy_entry(GaussianMLPPolicy(8, 2, hidden=(16,)))}, step=1)
     code, _, err = cli("evaluate", str(tmp_path / "run"), "--morphology", "ant", "--episodes", "1")
     assert code == 2 and "reads 8 inputs, the 'ant' body gives 31: it was trained for 'point'" in err, err
+
+
+def test_a_saved_policy_is_evaluated_on_the_body_and_maze_it_was_trained_for(cli, tmp_path):
+    """No --morphology: `save_policy` keeps the run's config, and evaluate reads the body and maze from it."""
+    import json
+
+    from xmorph.rl.policy import GaussianMLPPolicy, save_policy
+
+    path = save_policy(GaussianMLPPolicy(31, 8, hidden=(16,), cell_size=4.0), tmp_path / "ant.pt",
+                       config={"method": "sail", "imitator": "ant", "maze": "medium"})
+    code, out, err = cli("evaluate", str(path), "--episodes", "1", "--out", str(tmp_path / "eval"))
+    assert code == 0, err
+    report = json.loads((tmp_path / "eval" / "evaluation.json").read_text())
+    assert (report["morphology"], report["maze"]) == ("ant", "medium")
+
+
+def test_version(cli, capsys):
+    import pytest
+
+    import xmorph
+
+    with pytest.raises(SystemExit) as stop:
+        cli("--version")
+    assert stop.value.code == 0 and capsys.readouterr().out.strip() == f"xmorph {xmorph.__version__}"

@@ -25,7 +25,7 @@ from xmorph.demos import collect_demonstrations, save_minari
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy, plot_trajectories
 from xmorph.experts import make_expert
-from xmorph.experts.trained import evaluate_expert, load_expert_policy, train_expert
+from xmorph.experts.trained import evaluate_expert, expert_info, load_expert_policy, train_expert
 from xmorph.maze import get_maze, load_maze_dir
 from xmorph.methods import METHODS, check_fields, for_method, method_class
 from xmorph.morphology import get_morphology, load_morphology_dir
@@ -49,6 +49,7 @@ class _DefaultsShown(argparse.ArgumentDefaultsHelpFormatter):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="xmorph", description="Cross-morphology imitation learning (SAIL).")
+    parser.add_argument("--version", action="version", version=f"xmorph {xmorph.__version__}")
     parser.add_argument("--morphology-dir", action="append", default=[], metavar="DIR",
                         help="also load morphology YAMLs from DIR (repeatable; or set $XMORPH_MORPHOLOGY_PATH)")
     parser.add_argument("--maze-dir", action="append", default=[], metavar="DIR",
@@ -100,7 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("evaluate", help="success rate of a run, a checkpoint or a scripted policy")
     p.add_argument("policy", metavar="RUN_OR_POLICY",
-                   help="a run folder, a checkpoint (.pt), 'expert:point' or 'random'")
+                   help="a run folder, a checkpoint (.pt), 'expert:point', 'random', or a Stable-Baselines3 "
+                        "model (.zip, scored by its return on the body's standard task)")
     p.add_argument("--morphology", default=None, help="the body (default: the run's imitator, or point)")
     p.add_argument("--maze", default=None, help="the maze (default: the run's maze, or umaze)")
     p.add_argument("--episodes", type=int, default=100)
@@ -137,14 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="train on observations normalised by running statistics (SB3 VecNormalize), saved "
                         "beside expert.zip and applied whenever the expert acts")
     t.add_argument("--init-from", default=None, metavar="ZIP",
-                   help="continue training this finished expert (same body, algorithm, seed and --hyper) "
+                   help="continue training this finished expert (same body, algorithm, seed and --set) "
                         "to --steps in all, when its checkpoint in training/ is gone")
-    t.add_argument("--hyper", action="append", default=[], metavar="NAME=VALUE",
-                   help="a keyword of the SB3 algorithm, e.g. --hyper gamma=0.9999 (repeatable; values are YAML)")
-    e = s.add_parser("evaluate", help="return of an expert on a body's standard task")
-    e.add_argument("path", help="expert.zip")
-    e.add_argument("--morphology", required=True)
-    e.add_argument("--episodes", type=int, default=20)
+    t.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a keyword of the SB3 algorithm, e.g. --set gamma=0.9999 (repeatable; values are YAML)")
     p.set_defaults(func=cmd_expert)
 
     p = sub.add_parser("suite", help="a suite of runs as Ray tasks (local, or a cluster with --address)")
@@ -350,6 +348,8 @@ def cmd_demos(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise XmorphError("--episodes must be at least 1")
+    if Path(args.policy).suffix == ".zip":
+        return _evaluate_sb3_model(args)
     run_dir = Path(args.policy) if Path(args.policy).is_dir() else None
     run_config: dict[str, Any] = {}
     if run_dir is not None and (run_dir / "config.yaml").is_file():
@@ -389,6 +389,27 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate_sb3_model(args: argparse.Namespace) -> int:
+    """A Stable-Baselines3 model (an expert.zip, or a user's own) on its body's standard Gymnasium task."""
+    body = args.morphology or expert_info(args.policy).get("body")
+    if body is None:
+        raise XmorphError(f"{args.policy}: no expert.json beside it names the body; pass --morphology BODY")
+    if args.maze not in (None, "none"):
+        raise XmorphError("a Stable-Baselines3 model is evaluated on its body's standard task, not in a maze")
+    get_morphology(body)
+    config = {"command": "evaluate", "policy": args.policy, "morphology": body, "maze": None,
+              "episodes": args.episodes, "seed": args.seed}
+    out = Run(args.out or Path(RUNS_DIR) / default_run_name("eval", Path(args.policy).stem, body), config,
+              resume=bool(args.out) and Path(args.out, "config.yaml").is_file())
+    result = evaluate_expert(args.policy, body, args.episodes, seed=args.seed)
+    out.write_json("evaluation.json", {**config, **result})
+    out.close()
+    print(f"return {result['mean_return']:.1f} +- {result['std_return']:.1f} over {args.episodes} episodes "
+          f"of {get_morphology(body).task}")
+    print(f"wrote {out.path / 'evaluation.json'}")
+    return 0
+
+
 def cmd_suite(args: argparse.Namespace) -> int:
     overrides = parse_overrides(args.set)
     table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
@@ -412,15 +433,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_expert(args: argparse.Namespace) -> int:
     xmorph.get_morphology(args.morphology)
-    if args.action == "train":
-        info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
-                            checkpoint_every=args.checkpoint_every, resume=args.resume,
-                            normalize_observations=args.normalize_observations, init_from=args.init_from,
-                            **parse_overrides(args.hyper, "--hyper"))
-        print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
-        print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
-        return 0
-    print(yaml.safe_dump(evaluate_expert(args.path, args.morphology, args.episodes), sort_keys=False).rstrip())
+    info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
+                        checkpoint_every=args.checkpoint_every, resume=args.resume,
+                        normalize_observations=args.normalize_observations, init_from=args.init_from,
+                        **parse_overrides(args.set))
+    print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
+    print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
     return 0
 
 

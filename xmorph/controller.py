@@ -396,6 +396,6 @@ def _warm_start(ac: ActorCritic, path: str | Path) -> None:
 def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, info: dict[str, Any]) -> Path:
     """Write the controller beside its morphology: controller.pt and controller.json (how it was made)."""
     folder = Path(folder)
-    path = save_policy(policy, folder / "controller.pt")
+    path = save_policy(policy, folder / "controller.pt", config=cfg.to_dict())
     (folder / "controller.json").write_text(json.dumps({"config": cfg.to_dict(), **info}, indent=2) + "\n")
     return path

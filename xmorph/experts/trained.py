@@ -111,7 +111,7 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
             "made_by": f"xmorph expert train --morphology {body} --algo {algorithm} --steps {steps} --seed {seed}"
                        + (" --normalize-observations" if normalize_observations else "")
                        + (f" --init-from {init_from}" if init_from else "")
-                       + "".join(f" --hyper {k}={v}" for k, v in algorithm_kwargs.items())}
+                       + "".join(f" --set {k}={v}" for k, v in algorithm_kwargs.items())}
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")  # load_expert_policy reads it
     info["evaluation"] = _evaluate(load_expert_policy(out / "expert.zip"), body, episodes)  # as users will load it
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
@@ -225,16 +225,40 @@ def _progress(steps: int, label: str, done: int = 0):
     return Progress()
 
 
+def expert_info(path: str | Path) -> dict[str, Any]:
+    """The expert.json beside an expert's .zip, or {} for a plain Stable-Baselines3 model file."""
+    try:
+        return json.loads((Path(path).parent / "expert.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _zip_algorithm(path: Path):
+    """The SB3 algorithm that saved a model .zip, from the policy class the zip records (SAC, TD3, DDPG or
+    PPO/A2C, whose policies are the same)."""
+    import zipfile
+
+    import stable_baselines3 as sb3
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            module = json.loads(archive.read("data"))["policy_class"]["__module__"]
+    except (OSError, KeyError, ValueError, TypeError, zipfile.BadZipFile):
+        raise XmorphError(f"{path}: not a Stable-Baselines3 model file") from None
+    for name, cls in (("sac", sb3.SAC), ("td3", sb3.TD3), ("ddpg", sb3.DDPG)):
+        if f".{name}." in module:
+            return cls
+    return sb3.PPO
+
+
 def load_expert_policy(path: str | Path):
-    """``policy(obs) -> action``: the deterministic action of a saved SB3 expert (.zip)."""
+    """``policy(obs) -> action``: the deterministic action of a saved SB3 model (.zip): an xmorph expert (with
+    its expert.json) or any SAC, TD3, DDPG, PPO or A2C model file."""
     path = Path(path)
     if not path.is_file():
         raise XmorphError(f"no expert at {path}")
-    try:
-        info = json.loads((path.parent / "expert.json").read_text())
-        cls = _algorithm(info["algorithm"])
-    except (OSError, KeyError, ValueError):
-        raise XmorphError(f"{path}: no expert.json beside it saying which algorithm trained it") from None
+    info = expert_info(path)
+    cls = _algorithm(info["algorithm"]) if "algorithm" in info else _zip_algorithm(path)
     model = cls.load(path, device="cpu")
     if info.get("normalize_observations"):
         normalize = _obs_normalizer(path.parent / OBS_NORMALIZATION)

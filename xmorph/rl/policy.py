@@ -9,7 +9,7 @@ knowing in advance which algorithm made them.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -145,11 +145,13 @@ def policy_from_entry(entry: dict[str, Any]) -> nn.Module:
     return policy
 
 
-def save_policy(policy: nn.Module, path: str | os.PathLike) -> Path:
+def save_policy(policy: nn.Module, path: str | os.PathLike, config: Mapping[str, Any] | None = None) -> Path:
+    """The policy alone, small, in a file `load_policy` reads; `config` (the run's) tells `xmorph evaluate`
+    the body and the maze it was trained for."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save({"policy": policy_entry(policy)}, tmp)
+    torch.save({"policy": policy_entry(policy), **({"config": dict(config)} if config else {})}, tmp)
     os.replace(tmp, path)  # never leave a half-written checkpoint behind
     return path
 
@@ -177,7 +179,7 @@ def load_policy(spec: str | os.PathLike, env: gym.Env | None = None, seed: int |
 
 
 def saved_config(spec: str | os.PathLike) -> dict[str, Any]:
-    """The config saved with a model file (`Algorithm.save`), or {} for anything else."""
+    """The config saved with a model or policy file (`Algorithm.save`, `save_policy`), or {} for anything else."""
     path = Path(spec)
     if not path.is_file():
         return {}

@@ -301,7 +301,8 @@ class SAIL(OnPolicyAlgorithm):
 
     def _init_metrics(self) -> dict[str, Any]:
         init = self.evaluate()
-        save_policy(self.ac.policy, self.run.path / "checkpoints" / "pretrained.pt")  # the paper's "init"
+        save_policy(self.ac.policy, self.run.path / "checkpoints" / "pretrained.pt",  # the paper's "init"
+                    config=self.config_record())
         return {"pretrain_env_steps": self.pretrain_env_steps, **{f"init/{k}": v for k, v in init.items()}}
 
     def pretrain_state_predictor(self) -> None:
