@@ -99,3 +99,17 @@ def test_a_training_that_failed_before_its_first_checkpoint_does_not_block_a_rer
     (tmp_path / "file").write_text("x")
     with pytest.raises(XmorphError, match="is a file"):
         Run(tmp_path / "file", {})
+
+
+def test_tensorboard_curves_are_over_env_steps(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run = Run(tmp_path / "r", {})
+    run.log(1, env_steps=2048, loss=0.5)
+    run.log(2, env_steps=4096, loss=0.25)
+    run.log(3, loss=0.125)  # a row without env steps stays at its step
+    run.close()
+    events = EventAccumulator(str(tmp_path / "r" / "tb"))
+    events.Reload()
+    assert [(e.step, e.value) for e in events.Scalars("loss")] == [(2048, 0.5), (4096, 0.25), (3, 0.125)]
+    assert "env_steps" not in events.Tags()["scalars"]

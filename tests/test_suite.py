@@ -326,3 +326,10 @@ def test_average_compare_pairs_the_evaluations_of_one_run_and_checks_it_repeated
     assert cell["last_mean"] == 2.0 and cell["averaged_mean"] == 2.25
     averaged["last_policy_returns"]["a-sail-s0"] = 4.0  # the averaged run's own last policy ended elsewhere
     assert not compare(last, averaged)["summary"]["all_runs_repeated"]
+
+
+def test_suite_progress_counts_cells_with_an_eta():
+    from xmorph.suite import _progress
+
+    assert _progress(3, 12, 250.0) == "[3/12 cells, 0:04:10 elapsed, ETA 0:12:30]"
+    assert _progress(12, 12, 3725.0) == "[12/12 cells, 1:02:05 elapsed]"

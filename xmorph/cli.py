@@ -270,6 +270,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     model.learn(run_dir=run_dir)
     print(f"run {run_dir}: {_final_line(model.run.metrics()[-1])}")
     print(f"evaluate it with: xmorph evaluate {run_dir} --episodes 100")
+    print(f"its curves: tensorboard --logdir {Path(run_dir) / 'tb'}")
     return 0
 
 

@@ -111,11 +111,12 @@ class Run:
         with open(self.path / "metrics.jsonl", "a") as f:
             f.write(json.dumps(row, allow_nan=False) + "\n")
         self._append_csv(row)
-        if self._tensorboard:
+        if self._tensorboard:  # on an axis of env steps, as Stable-Baselines3 logs, where a row has them
             writer = self._tb()
+            x = int(row["env_steps"]) if isinstance(row.get("env_steps"), (int, float)) else int(step)
             for key, value in row.items():
-                if key != "step" and isinstance(value, (int, float)):
-                    writer.add_scalar(key, value, step)
+                if key not in ("step", "env_steps") and isinstance(value, (int, float)):
+                    writer.add_scalar(key, value, x)
             writer.flush()
 
     def _finite(self, key: str, value: Any) -> Any:

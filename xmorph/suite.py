@@ -18,9 +18,11 @@ its bases (`expert_body`).
 
 from __future__ import annotations
 
+import datetime
 import itertools
 import json
 import os
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -212,15 +214,19 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
         futures = {task.remote(cell, str(Path(root).resolve())): cell for cell in cells}
         results, failed = {}, {}
         pending = list(futures)
+        began = time.monotonic()
+        print(f"{len(cells)} cells on {int(ray.available_resources().get('CPU', 0))} CPUs", flush=True)
         while pending:  # as cells finish, so that one failing cell does not stop the others
             ready, pending = ray.wait(pending, num_returns=1)
             cell = futures[ready[0]]
             try:
                 results[cell.name] = ray.get(ready[0])
-                print(f"done: {cell.name}", flush=True)
+                status = f"done: {cell.name}"
             except Exception as exc:  # a Ray task error wraps the cell's own
                 failed[cell.name] = getattr(exc, "cause", None) or exc
-                print(f"failed: {cell.name}: {failed[cell.name]}", flush=True)
+                status = f"failed: {cell.name}: {failed[cell.name]}"
+            print(f"{_progress(len(results) + len(failed), len(cells), time.monotonic() - began)} {status}",
+                  flush=True)
         if failed:
             raise XmorphError(f"{len(failed)} of {len(cells)} cells failed ({', '.join(sorted(failed))}); the "
                               f"others finished and are kept: fix the cause and run again to resume. First: "
@@ -229,6 +235,13 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
     finally:
         if started:
             ray.shutdown()
+
+
+def _progress(done: int, total: int, elapsed: float) -> str:
+    """``[3/12 cells, 0:04:10 elapsed, ETA 0:12:30]``: the ETA assumes the cells left take as long as those done."""
+    clock = lambda seconds: str(datetime.timedelta(seconds=int(seconds)))  # noqa: E731
+    eta = f", ETA {clock(elapsed / done * (total - done))}" if done < total else ""
+    return f"[{done}/{total} cells, {clock(elapsed)} elapsed{eta}]"
 
 
 # ---- the dynamics-mismatch suite -------------------------------------------------------------------------------

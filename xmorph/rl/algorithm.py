@@ -319,10 +319,15 @@ class OnPolicyAlgorithm(Algorithm):
                 self.run.truncate_metrics(-1)
             done = self._load_pretrain() if resume else 0
             stages = self._pretrain_stages()
+            steps = tqdm(total=len(stages), initial=done, desc=f"{self.label} pre-training", unit="step",
+                         disable=not progress or not stages, leave=False)
             for k, (name, stage) in enumerate(stages[done:], start=done):
+                steps.set_postfix_str(name)  # which step is running: a step may take a minute
                 with self._timed(f"pretrain_{name}"):
                     stage()
                 self._save_pretrain(k + 1)
+                steps.update()
+            steps.close()
             self.deployed.restart(self.ac.policy)
             init = self._init_metrics()
             if init is not None:
