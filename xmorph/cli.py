@@ -34,6 +34,7 @@ from xmorph.rl.algorithm import TrainingDiverged
 from xmorph.rl.policy import Actor, load_policy, load_policy_module, saved_config
 from xmorph.runs import Run, default_run_name, latest_checkpoint
 from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
+from xmorph.video import FORMATS as VIDEO_FORMATS, record_video
 
 RUNS_DIR = "runs"
 
@@ -108,6 +109,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--seed", type=int, default=10_000, help="first evaluation seed (default: 10000)")
     p.add_argument("--out", default=None, help="output folder (default: the run folder, or runs/eval-...)")
+    p.add_argument("--video", default=None, metavar="FILE",
+                   help="also render episodes from above to FILE (.mp4 or .gif; needs MUJOCO_GL=egl without a "
+                        "display)")
+    p.add_argument("--video-episodes", type=int, default=1, metavar="N",
+                   help="episodes in the video, the first N evaluation seeds (default: 1)")
+    p.add_argument("--video-every", type=int, default=2, metavar="STEPS",
+                   help="one frame every STEPS env steps (default: 2)")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("demos", help="record expert demonstrations as a Minari dataset")
@@ -349,7 +357,11 @@ def cmd_demos(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise XmorphError("--episodes must be at least 1")
+    if args.video and Path(args.video).suffix.lower() not in VIDEO_FORMATS:  # before the episodes, not after
+        raise XmorphError(f"--video {args.video}: the file must end in {' or '.join(VIDEO_FORMATS)}")
     if Path(args.policy).suffix == ".zip":
+        if args.video:
+            raise XmorphError("--video shows maze episodes; a Stable-Baselines3 model runs its standard task")
         return _evaluate_sb3_model(args)
     run_dir = Path(args.policy) if Path(args.policy).is_dir() else None
     run_config: dict[str, Any] = {}
@@ -375,15 +387,20 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         out = Run(Path(RUNS_DIR) / default_run_name("eval", safe, morphology, maze), config)
     result = evaluate_policy(policy, env, episodes=args.episodes, seed=args.seed)
     success_radius = env.unwrapped.success_radius
-    env.close()
     report = {**config, **result.to_dict()}
     out.write_json("evaluation.json", report)
     if args.out or not run_config:  # a training run's metrics are its iterations'; its evaluation.json has this
         out.log(0, **{f"eval/{k}": v for k, v in result.to_dict().items()
                       if isinstance(v, (int, float)) and v is not None})
+    if args.video:
+        video = record_video(env, policy, args.video, episodes=args.video_episodes, seed=args.seed,
+                             every=args.video_every)
+        print(f"wrote {video}")
     picture = plot_trajectories(xmorph.get_maze(maze), result.trajectories, out.path / "trajectories.png",
-                                title=f"{Path(args.policy).name} ({morphology}) in {maze}: "
-                                      f"success {result.success_rate:.2f}", success_radius=success_radius)
+                                title=f"{Path(args.policy).name}: {morphology} in {maze}, {result.successes}/"
+                                      f"{result.episodes} reached the goal (95% CI {result.success_ci95[0]:.2f}-"
+                                      f"{result.success_ci95[1]:.2f})", success_radius=success_radius)
+    env.close()
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")

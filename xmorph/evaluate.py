@@ -134,25 +134,32 @@ def warn_if_time_limit_too_short(env: gym.Env, trajectories: list[Trajectory]) -
 
 def plot_trajectories(maze: Maze, trajectories: list[Trajectory], path: str | os.PathLike,
                       title: str = "", success_radius: float = 0.45) -> Path:
-    """Draw goal-space trajectories over the maze map (walls grey; green successes, red failures) and the goal
-    region, `success_radius` metres (the env's `success_radius`) around the first episode's goal."""
+    """Draw goal-space trajectories over the maze map (walls grey; green successes, red failures, purple
+    flips, each flip's end marked x), the starts (blue) and the goal region, `success_radius` metres (the
+    env's `success_radius`) around the first episode's goal, with a legend that counts each kind."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, Rectangle
 
     rows, cols = maze.shape
-    fig, ax = plt.subplots(figsize=(max(3.0, cols * 0.7), max(3.0, rows * 0.7)), dpi=120)
+    fig, ax = plt.subplots(figsize=(max(3.0, cols * 0.7) + 1.8, max(3.0, rows * 0.7)), dpi=120)  # + the legend
     for i in range(rows):
         for j in range(cols):
             if maze.map[i][j] == 1:
                 x, y = maze.cell_center((i, j))
                 ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, color="0.55", lw=0))
+    kinds = {"reached the goal": "tab:green", "did not": "tab:red", "flipped": "tab:purple"}
+    counts = dict.fromkeys(kinds, 0)
     for traj in trajectories:
-        colour = "tab:green" if traj.succeeded else "tab:red"
-        ax.plot(traj.positions[:, 0], traj.positions[:, 1], color=colour, alpha=0.35, lw=1)
+        kind = "reached the goal" if traj.succeeded else "flipped" if traj.flipped else "did not"
+        counts[kind] += 1
+        ax.plot(traj.positions[:, 0], traj.positions[:, 1], color=kinds[kind], alpha=0.35, lw=1)
         ax.plot(*traj.positions[0], "o", color="tab:blue", ms=2.5, alpha=0.6)
+        if kind == "flipped":
+            ax.plot(*traj.positions[-1], "x", color=kinds[kind], ms=4)
     for traj in trajectories[:1]:  # the goal region of the first episode (goals vary by the position noise)
         ax.add_patch(Circle(traj.desired_goals[0] / traj.cell_size, success_radius / traj.cell_size, color="gold",
                             alpha=0.6))
@@ -161,8 +168,13 @@ def plot_trajectories(maze: Maze, trajectories: list[Trajectory], path: str | os
     ax.set_aspect("equal")
     ax.set_xlabel("x (cells)")
     ax.set_ylabel("y (cells)")
-    n_ok = sum(t.succeeded for t in trajectories)
-    ax.set_title(title or f"{maze.name}: {n_ok}/{len(trajectories)} reached the goal", fontsize=9)
+    handles = [Line2D([], [], color=c, lw=1.5, label=f"{kind} ({counts[kind]})") for kind, c in kinds.items()
+               if counts[kind]]
+    handles += [Line2D([], [], marker="o", ls="", color="tab:blue", ms=4, label="start"),
+                Line2D([], [], marker="o", ls="", color="gold", ms=8, label="goal region")]
+    ax.legend(handles=handles, fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
+    ax.set_title(title or f"{maze.name}: {counts['reached the goal']}/{len(trajectories)} episodes reached "
+                 f"the goal", fontsize=9)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
