@@ -116,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="episodes in the video, the first N evaluation seeds (default: 1)")
     p.add_argument("--video-every", type=int, default=2, metavar="STEPS",
                    help="one frame every STEPS env steps (default: 2)")
+    p.add_argument("--video-size", type=int, default=480, metavar="PIXELS",
+                   help="the frames' width and height (default: 480)")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("demos", help="record expert demonstrations as a Minari dataset")
@@ -394,7 +396,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                       if isinstance(v, (int, float)) and v is not None})
     if args.video:
         video = record_video(env, policy, args.video, episodes=args.video_episodes, seed=args.seed,
-                             every=args.video_every)
+                             every=args.video_every, size=(args.video_size, args.video_size))
         print(f"wrote {video}")
     picture = plot_trajectories(xmorph.get_maze(maze), result.trajectories, out.path / "trajectories.png",
                                 title=f"{Path(args.policy).name}: {morphology} in {maze}, {result.successes}/"
