@@ -3,6 +3,7 @@ import subprocess
 import sys
 
 import pytest
+import yaml
 
 DATA = __import__("pathlib").Path(__file__).parent / "data"
 
@@ -54,17 +55,27 @@ def test_broken_mjcf_via_cli_says_it_does_not_compile(cli, tmp_path):
     assert code == 2 and "does not compile" in err and "Traceback" not in err
 
 
-def test_cross_morphology_train_without_a_controller_trains_one_first(cli, tmp_path):
-    """A body with no shipped goal-conditioned controller: `xmorph train` says so, trains one, then uses it."""
+@pytest.mark.parametrize("adapt", [True, False])
+def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_path, adapt):
+    """A body with no shipped goal-conditioned controller: `xmorph train` says so, adapts its base body's
+    controller to it (or, with `controller_adapt_steps=0`, trains one from scratch), then uses it."""
     import xmorph
+    from xmorph.controller import shipped_controller
 
     xmorph.register_morphology(name="t_bare_ant", base="ant")  # registered in Python: nothing shipped beside it
     code, out, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
-                         "--iterations", "0", "--num-demos", "2", "--runs-dir", str(tmp_path), "--name", "r")
+                         "--set", f"controller_adapt_steps={4096 if adapt else 0}", "--set", "explore_steps=500",
+                         "--set", "eval_episodes=2", "--iterations", "0",
+                         "--num-demos", "2", "--runs-dir", str(tmp_path), "--name", "r")
     assert code == 0, err
     assert "no controller is shipped with 't_bare_ant'" in out
+    assert ("adapting the ant controller to it (4096 env steps)" in out) == adapt
+    assert ("training one (512 env steps)" in out) == (not adapt)
     ctl = tmp_path / "controller-t_bare_ant-s0" / "checkpoints" / "latest.pt"
     assert ctl.is_file() and f"using the t_bare_ant controller {ctl}" in out
+    config = yaml.safe_load((tmp_path / "controller-t_bare_ant-s0" / "config.yaml").read_text())
+    assert config["morphology"] == "t_bare_ant"
+    assert config["init_from"] == (str(shipped_controller("ant")) if adapt else None)
     assert (tmp_path / "r" / "checkpoints" / "pretrained.pt").is_file()
 
 
@@ -160,8 +171,6 @@ def test_a_saved_policy_is_evaluated_on_the_body_and_maze_it_was_trained_for(cli
 
 
 def test_version(cli, capsys):
-    import pytest
-
     import xmorph
 
     with pytest.raises(SystemExit) as stop:

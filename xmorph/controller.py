@@ -375,6 +375,29 @@ def shipped_controller(morphology: str) -> Path | None:
     return path if path.is_file() else None
 
 
+def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None = 1) -> ControllerConfig | None:
+    """How a variant of a body with a shipped controller gets its own: the base's controller, fine-tuned on the
+    variant's own experience with the settings of the base's last training stage. None when the body has no
+    base with a controller, or when the two differ in their observations or actions (not a variant)."""
+    base = get_morphology(morphology).base
+    shipped = shipped_controller(base) if base else None
+    if shipped is None:
+        return None
+    if _maze_shapes(morphology) != _maze_shapes(base):
+        return None
+    made = json.loads(shipped.with_suffix(".json").read_text()) if shipped.with_suffix(".json").is_file() else {}
+    settings = {**made.get("config", {}), "morphology": morphology, "init_from": str(shipped), "seed": seed,
+                "torch_threads": torch_threads}
+    return ControllerConfig.from_dict(settings, strict=False)  # a field since gone from the record is dropped
+
+
+def _maze_shapes(morphology: str) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    env = make_maze_env(morphology, "umaze")
+    shapes = env.observation_space["observation"].shape, env.action_space.shape
+    env.close()
+    return shapes
+
+
 def evaluation(policy: GaussianMLPPolicy, cfg: ControllerConfig) -> dict[str, float]:
     """The task's own measure: `path_following` (a third of `eval_episodes` long walks) or `reach_accuracy`."""
     if cfg.task == "path":

@@ -30,9 +30,10 @@ from tqdm.auto import tqdm
 
 from xmorph.baselines.bc import BCConfig, behavioural_cloning
 from xmorph.config import ConfigError, load_preset, merge
-from xmorph.controller import ControllerConfig, GoalController, shipped_controller
+from xmorph.controller import ControllerConfig, GoalController, adaptation_config, shipped_controller
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
+from xmorph.morphology import get_morphology
 from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig
 from xmorph.rl.nets import as_tensor
 from xmorph.rl.policy import load_policy_module, save_policy
@@ -83,7 +84,10 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     """The imitator's goal-conditioned controller (a checkpoint) as g across bodies; 'auto': the one shipped
     with the imitator, else one trained first (`controller_steps`). None: a fresh `InverseDynamics`."""
     controller_steps: int = 2_000_000
-    """Env steps to train a controller when `controller` is 'auto' and none is shipped."""
+    """Env steps to train a controller from scratch when `controller` is 'auto' and none is shipped."""
+    controller_adapt_steps: int = 1_000_000
+    """Env steps to adapt the base body's controller to a variant of it (same joints and actuators) when
+    `controller` is 'auto' and none is shipped with the variant; 0 trains one from scratch instead."""
     finetune_controller: bool = False
     """Also fine-tune the controller by hindsight on the imitator's own transitions."""
     explore_steps: int = 20_000
@@ -285,12 +289,16 @@ class SAIL(OnPolicyAlgorithm):
             return str(shipped)
         run_dir = self.run.path.parent / f"controller-{cfg.imitator}-s{cfg.seed}"
         resume = (run_dir / "config.yaml").is_file()
-        tqdm.write(f"no controller is shipped with {cfg.imitator!r}: {'resuming' if resume else 'training'} one "
-                   f"({cfg.controller_steps} env steps) in {run_dir}; ship it for next time with `xmorph controller "
+        adapt = adaptation_config(cfg.imitator, cfg.seed, cfg.torch_threads) if cfg.controller_adapt_steps else None
+        if adapt is not None:
+            how, steps = f"adapting the {get_morphology(cfg.imitator).base} controller to it", cfg.controller_adapt_steps
+        else:
+            adapt, how, steps = (ControllerConfig(morphology=cfg.imitator, seed=cfg.seed,
+                                                  torch_threads=cfg.torch_threads), "training one", cfg.controller_steps)
+        tqdm.write(f"no controller is shipped with {cfg.imitator!r}: {'resuming, ' if resume else ''}{how} "
+                   f"({steps} env steps) in {run_dir}; ship it for next time with `xmorph controller "
                    f"evaluate {run_dir} --ship <morphology folder>/{cfg.imitator}`")
-        controller = GoalController(ControllerConfig(morphology=cfg.imitator, seed=cfg.seed,
-                                                     torch_threads=cfg.torch_threads))
-        controller.learn(cfg.controller_steps, run_dir=run_dir, resume=resume)
+        GoalController(adapt).learn(steps, run_dir=run_dir, resume=resume)
         return str(latest_checkpoint(run_dir))
 
     # ---- pre-training (Algorithm 1, lines 1-3) -------------------------------------------------------------
