@@ -351,11 +351,12 @@ def test_a_run_killed_before_its_first_checkpoint_starts_again_without_its_rows(
     assert [r["step"] for r in Run(tmp_path / "r", resume=True).metrics()] == [0, 1, 2]
 
 
-@pytest.mark.parametrize("stage", ["inverse", "policy"])
-def test_a_run_killed_in_pretraining_resumes_at_the_step_it_was_in(tmp_path, monkeypatch, stage):
+@pytest.mark.parametrize("stage, explore", [("inverse", "random"), ("policy", "random"), ("inverse", "bc")])
+def test_a_run_killed_in_pretraining_resumes_at_the_step_it_was_in(tmp_path, monkeypatch, stage, explore):
     """Killed inside a pre-training step: resumed, it does not redo the steps before it, and it ends as a run
-    never interrupted."""
-    cfg = SAILConfig(**{**TINY, "iterations": 2, "checkpoint_every": 1})
+    never interrupted (with explore='bc' the inverse step builds a network from torch's global generator, which
+    the step before it moved)."""
+    cfg = SAILConfig(**{**TINY, "iterations": 2, "checkpoint_every": 1, "explore": explore})
     SAIL(cfg).learn(run_dir=tmp_path / "straight", progress=False)
     calls = []
     originals = {name: getattr(SAIL, f"pretrain_{name}") for name in

@@ -78,8 +78,9 @@ class OnPolicyConfig(Config):
     min_log_std: float | None = None
     """Floor of the policy's log-std after each update (keeps PPO exploring); None: no floor."""
     torch_threads: int | None = 1
-    """Torch's CPU threads (None or 0: torch's choice, one per core). One by default: a second thread gains
-    little for networks this small and costs much when another process keeps a core busy (docs/why-defaults.md)."""
+    """Torch's CPU threads (None or 0: torch's choice, one per core). One by default: a second thread pays only
+    on an otherwise idle machine, costs much beside a busy process, and changes a run's numbers
+    (docs/why-defaults.md)."""
 
     def __post_init__(self):
         super().__post_init__()
@@ -212,8 +213,8 @@ class OnPolicyAlgorithm(Algorithm):
 
     def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
         """A fresh run's start, before the first iteration, as (name, step) pairs. Each step is checkpointed
-        when it ends, so a run killed in pre-training resumes at the step it was in; a step must therefore draw
-        its randomness from the seed alone, not from what an earlier step left in a generator."""
+        when it ends (with torch's global generator), so a run killed in pre-training resumes at the step it
+        was in and goes on as it would have; a step's own generators must be made from the seed."""
         return []
 
     def _init_metrics(self) -> dict[str, Any] | None:
@@ -414,7 +415,7 @@ class OnPolicyAlgorithm(Algorithm):
     def _save_pretrain(self, stages_done: int) -> None:
         kept = {name: getattr(self, name, None) for name in self.pretrain_attributes}
         self.run.save_pretrain_state(self._all_parts(), stages_done=stages_done, timings=self.timings,
-                                     **self._counters(), **kept)
+                                     torch_rng=torch.get_rng_state(), **self._counters(), **kept)
 
     def _load_pretrain(self) -> int:
         """Restore the last pre-training checkpoint; the number of stages it had done (0 without one)."""
@@ -422,6 +423,7 @@ class OnPolicyAlgorithm(Algorithm):
         if state is None:
             return 0
         self.timings = dict(state["timings"])
+        torch.set_rng_state(state["torch_rng"])  # where an uninterrupted run's next step would find it
         self._load_counters(state)
         for name in self.pretrain_attributes:
             setattr(self, name, state[name])
