@@ -335,19 +335,19 @@ def test_suite_progress_counts_cells_with_an_eta():
     assert _progress(12, 12, 3725.0) == "[12/12 cells, 1:02:05 elapsed]"
 
 
-def test_a_sweep_runs_on_a_ray_cluster_of_a_head_and_a_worker(cli, tmp_path, monkeypatch):
+def test_a_sweep_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
     """A Ray head (no CPUs of its own) and one worker node, started as separate processes with `ray start` as on
-    a cluster, sharing an authentication token; a two-cell sweep through --address runs its cells on the
-    worker and writes their results to the shared run folder."""
+    a cluster, sharing an authentication token; a two-cell sweep driven through --address by a third process
+    runs its cells on the worker and writes their results to the shared run folder."""
     import os
     import secrets
     import shutil
     import socket
     import subprocess
+    import sys
 
     token = tmp_path / "ray_token"  # Ray's token authentication: every node and the driver read the same token
     token.write_text(secrets.token_hex(32))
-    monkeypatch.setenv("RAY_AUTH_TOKEN_PATH", str(token))
 
     ray = shutil.which("ray") or os.path.join(os.path.dirname(os.sys.executable), "ray")
     with socket.socket() as s:  # a free port for the head
@@ -355,7 +355,7 @@ def test_a_sweep_runs_on_a_ray_cluster_of_a_head_and_a_worker(cli, tmp_path, mon
         port = s.getsockname()[1]
     address = f"127.0.0.1:{port}"
     common = ["--disable-usage-stats", "--include-dashboard=false"]
-    env = {**os.environ, "RAY_worker_niceness": "0"}
+    env = {**os.environ, "RAY_worker_niceness": "0", "RAY_AUTH_TOKEN_PATH": str(token)}
     try:
         subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=0", "--node-ip-address=127.0.0.1",
                         *common], check=True, capture_output=True, env=env, timeout=120)
@@ -365,8 +365,12 @@ def test_a_sweep_runs_on_a_ray_cluster_of_a_head_and_a_worker(cli, tmp_path, mon
         sweep.write_text(yaml.safe_dump({"method": "bc", "base": {"expert": "point", "imitator": "point",
                                                                   "num_demos": 2, "updates": 20, "hidden": [16]},
                                          "grid": {"lr": [1e-3, 3e-4]}, "eval_episodes": 1}))
-        code, out, err = cli("sweep", str(sweep), "--out", str(tmp_path / "out"), "--address", address)
-        assert code == 0, err
+        # the driver in a process of its own, as on a cluster (this one has met local Ray instances' tokens)
+        done = subprocess.run([sys.executable, "-m", "xmorph.cli", "sweep", str(sweep), "--out",
+                               str(tmp_path / "out"), "--address", address], capture_output=True, text=True,
+                              env=env, timeout=600)
+        assert done.returncode == 0, done.stderr[-3000:]
+        out = done.stdout
         results = json.loads((tmp_path / "out" / "sweep.json").read_text())
         assert sorted(r["name"] for r in results) == ["lr=0.0003-s0", "lr=0.001-s0"]
         assert "[2/2 cells" in out
