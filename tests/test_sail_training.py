@@ -293,7 +293,8 @@ def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_p
     for critic_input in ("state", "transition"):
         cfg = dict(expert="swimmer", imitator="light_swimmer", maze=None, demos=swimmer_expert_demos, seed=0,
                          critic_input=critic_input, explore_steps=256, inverse_pretrain_updates=5,
-                         predictor_epochs=1, pretrain_updates=5, hidden=(16,))
+                         predictor_epochs=1, pretrain_updates=5, hidden=(16,), explore="random",
+                         pretrain_rounds=0, steps_per_iteration=256, critic_steps=5)  # the critic is tested
         trainer = SAIL(cfg)
         trainer.build(tmp_path / critic_input)
         trainer.pretrain_state_predictor()
@@ -302,7 +303,7 @@ def test_a_transition_critic_tells_how_the_body_moves_not_only_where_it_is(tmp_p
             trainer._expert_critic_inputs(dataclasses.replace(d, observations=d.observations[::-1].copy()))
             for d in trainer.demos])
         torch.manual_seed(0)
-        gaps[critic_input] = trainer.critic.fit(expert, backwards, steps=300, seed=0)
+        gaps[critic_input] = trainer.critic.fit(expert, backwards, steps=300, batch_size=512, seed=0)
         trainer.pretrain_inverse_dynamics()
         trainer.pretrain_policy()
         rollout = trainer._collect(np.random.default_rng(0))
