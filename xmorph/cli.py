@@ -34,7 +34,7 @@ from xmorph.rl.algorithm import TrainingDiverged
 from xmorph.rl.policy import Actor, load_policy, load_policy_module, saved_config
 from xmorph.runs import Run, default_run_name, latest_checkpoint
 from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
-from xmorph.video import FORMATS as VIDEO_FORMATS, record_video
+from xmorph.video import check_video_path, record_video
 
 RUNS_DIR = "runs"
 
@@ -359,8 +359,8 @@ def cmd_demos(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise XmorphError("--episodes must be at least 1")
-    if args.video and Path(args.video).suffix.lower() not in VIDEO_FORMATS:  # before the episodes, not after
-        raise XmorphError(f"--video {args.video}: the file must end in {' or '.join(VIDEO_FORMATS)}")
+    if args.video:
+        check_video_path(args.video)  # before the episodes, not after
     if Path(args.policy).suffix == ".zip":
         if args.video:
             raise XmorphError("--video shows maze episodes; a Stable-Baselines3 model runs its standard task")

@@ -22,6 +22,14 @@ from xmorph.errors import XmorphError
 FORMATS = (".mp4", ".gif")
 
 
+def check_video_path(path: str | os.PathLike) -> Path:
+    """`path` as a Path, refused unless it names a format `record_video` writes."""
+    path = Path(path)
+    if path.suffix.lower() not in FORMATS:
+        raise XmorphError(f"--video {path}: the file must end in {' or '.join(FORMATS)}")
+    return path
+
+
 def overhead_camera(maze_env: Any, elevation: float = -75.0) -> mujoco.MjvCamera:
     """A free camera above the maze's centre, far enough to see all of it, tilted so that legs read."""
     rows, cols = maze_env.maze_spec.shape
@@ -41,9 +49,7 @@ def record_video(env: gym.Env, policy: Callable[[Any], np.ndarray], path: str | 
     .gif), one frame every `every` env steps, at the env's speed."""
     import imageio.v2 as imageio
 
-    path = Path(path)
-    if path.suffix.lower() not in FORMATS:
-        raise XmorphError(f"--video {path}: the file must end in {' or '.join(FORMATS)}")
+    path = check_video_path(path)
     maze_env = env.unwrapped
     if not hasattr(maze_env, "maze_spec"):
         raise XmorphError("a video shows a maze episode; this env has no maze")
