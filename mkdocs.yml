@@ -2,6 +2,9 @@ site_name: xmorph
 site_description: Cross-morphology imitation learning by state alignment (SAIL, ICLR 2020)
 docs_dir: docs
 strict: true
+# generated tables (benchmarks/tables.py) that the pages embed; the files themselves are data
+exclude_docs: |
+  results/
 theme:
   name: readthedocs
 nav:

@@ -47,13 +47,13 @@ def main() -> None:
     start = time.perf_counter()
     extra: dict = {}
     if args.baseline == "straight":
-        policy, name, train_steps = load_policy_module(controller).frozen_act(), "antmaze_baseline_straight", 0
+        policy, name, train_steps = load_policy_module(controller).frozen_act(), "antmaze_umaze_straight", 0
     elif args.baseline == "subgoals":
         trainer = SAIL(expert="point", imitator="ant", maze="umaze", seed=args.seed)  # the cross_body preset
         with tempfile.TemporaryDirectory() as tmp:
             trainer.build(Path(tmp) / "run")
             trainer.pretrain_state_predictor()
-        policy, name, train_steps = trainer.prior_policy(), f"antmaze_baseline_subgoals_s{args.seed}", 0
+        policy, name, train_steps = trainer.prior_policy(), f"antmaze_umaze_subgoals_seed{args.seed}", 0
         extra["lookahead"] = trainer.config.lookahead
     else:
         run_dir = Path("runs") / f"ppo-dense-ant-umaze-s{args.seed}"
@@ -65,7 +65,7 @@ def main() -> None:
         cfg = model.config
         last = torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)
         policy, name, train_steps = policy_from_entry(last["policy"]).frozen_act(), \
-            f"antmaze_baseline_dense_ppo_s{args.seed}", last["env_steps"]
+            f"antmaze_umaze_dense_ppo_seed{args.seed}", last["env_steps"]
         extra.update(run_dir=str(run_dir), config=cfg.to_dict(),
                      learning_curve=[{"env_steps": r["env_steps"], "success_rate": r["eval/success_rate"]}
                                      for r in Run(run_dir, resume=True, tensorboard=False).metrics()

@@ -4,9 +4,9 @@
 
 Trains `xmorph train --expert point --imitator ant` with the shipped ant controller into
 runs/sail-point-ant-s<seed>/ (resuming it if it exists), evaluates the pre-trained policy (the paper's "init")
-and the final one over 100 episodes each, and writes benchmarks/results/antmaze_sail_s<seed>.json and a PNG of the
-learning curve, and the final policy alone (small) as antmaze_sail_s<seed>_policy.pt, so that
-`xmorph evaluate benchmarks/results/antmaze_sail_s<seed>_policy.pt --morphology ant --maze umaze` re-checks it.
+and the final one over 100 episodes each, and writes benchmarks/results/antmaze_umaze_sail_seed<seed>.json and a PNG of the
+learning curve, and the final policy alone (small) as antmaze_umaze_sail_seed<seed>_policy.pt, so that
+`xmorph evaluate benchmarks/results/antmaze_umaze_sail_seed<seed>_policy.pt --morphology ant --maze umaze` re-checks it.
 `--set` changes `SAILConfig` fields (as `xmorph suite --set` does); with `--name VARIANT` the run and the files
 are named sail-point-ant-VARIANT-s<seed> and antmaze_sail_VARIANT_s<seed>.
 """
@@ -67,7 +67,7 @@ def main() -> None:
     rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
     curve = [{"iteration": r["step"], "env_steps": r["env_steps"], "success_rate": r["eval/success_rate"],
               "wasserstein": r.get("wasserstein")} for r in rows if "eval/success_rate" in r]
-    name = f"antmaze_sail_{variant.replace('-', '_')}s{args.seed}"
+    name = f"antmaze_umaze_sail_{variant.replace('-', '_')}seed{args.seed}"
     run_config = yaml.safe_load((run_dir / "config.yaml").read_text())  # the run's own, resolved
     result = {"run_dir": str(run_dir), "config": run_config,
               "init": init.to_dict(), "final": final.to_dict(), "sail_env_steps": last["env_steps"],

@@ -4,54 +4,19 @@ from __future__ import annotations
 
 import datetime as dt
 import json
-import os
-import platform
-import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from xmorph import runs
+
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def provenance() -> dict[str, Any]:
-    def git(*args: str) -> str:
-        try:
-            return subprocess.run(["git", *args], capture_output=True, text=True, check=True,
-                                  cwd=Path(__file__).parent).stdout.strip()
-        except (OSError, subprocess.CalledProcessError):
-            return "unknown"
-
-    import mujoco
-    import numpy
-    import torch
-
-    return {
-        "command": " ".join(["python", *_script(sys.argv[0]), *sys.argv[1:]]),
-        "commit": git("rev-parse", "HEAD"),
-        "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
-        "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-                    # chaotic rollouts (an ant's return) differ between CPU models and instruction sets
-                    "cpu_model": _cpu_info("model name"), "cpu_avx512": "avx512f" in _cpu_info("flags").split(),
-                    "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
-                    "numpy": numpy.__version__, "mujoco": mujoco.__version__,  # a new MuJoCo moves the numbers
-                    "torch_threads": torch.get_num_threads(),
-                    # other jobs on the machine slow a timing down: the 1-minute load average when it started
-                    "load_average_1min": os.getloadavg()[0]},
-    }
-
-
-def _cpu_info(key: str) -> str:
-    """The first `key` line of /proc/cpuinfo (Linux), or '' elsewhere."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith(key):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return ""
+    """xmorph's record of a result (command, commit, date, machine), the command as a benchmark's."""
+    return runs.provenance(" ".join(["python", *_script(sys.argv[0]), *sys.argv[1:]]))
 
 
 def env_step_rate(body: str, maze: str, steps: int = 2048, action_scale: float = 1.0) -> float:

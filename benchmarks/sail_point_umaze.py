@@ -6,7 +6,7 @@
 demonstrations, one-step prediction); `weak` is the CI learning test's deliberately weak prior (5 demonstrations,
 2k exploration steps, no demonstration actions for g, one-step lookahead). Runs write to
 runs/bench-sail-point-<prior>-s<seed>/ and resume if killed; the result goes to
-benchmarks/results/sail_point_umaze_<prior>_s<seed>.json.
+benchmarks/results/point_umaze_sail_<prior>_seed<seed>.json.
 """
 
 from __future__ import annotations
@@ -67,7 +67,7 @@ def main() -> None:
         "wall_seconds_this_invocation": wall,
         "learning_curve": curve,
     }
-    path = write_result(f"sail_point_umaze_{args.prior}_s{args.seed}", result)
+    path = write_result(f"point_umaze_sail_{args.prior}_seed{args.seed}", result)
     print(f"init: {init.summary()}\nfinal: {final.summary()}")
     print(f"wrote {path}")
 

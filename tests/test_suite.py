@@ -1,4 +1,4 @@
-"""Suites and sweeps as Ray tasks, end to end at a tiny budget (a local Ray instance, two cells)."""
+"""Experiments (`xmorph suite`) as Ray tasks, end to end at a tiny budget (a local Ray instance, two cells)."""
 
 from __future__ import annotations
 
@@ -27,6 +27,8 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     table = json.loads((tmp_path / "suite" / "mismatch.json").read_text())
     rows = {r["method"]: r for r in table["rows"]}
     assert set(rows) == {"sail", "bc"} and table["steps_per_cell"] == 512
+    assert table["machine"]["cpus"] and table["commit"] and table["groups"][0]["methods"] == ["sail", "bc"]
+    assert {c["name"] for c in table["cells"]} == {"light_swimmer-sail-s0", "light_swimmer-bc-s0"}
     sail_config = (tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "config.yaml").read_text()
     assert "target_kl: 0.05" in sail_config and "kl_coef: 0.1" in sail_config  # a mismatch body's lambda
     assert all(np.isfinite(r["mean_return"]) and r["paper_sail_percent_of_expert"] == pytest.approx(102.9, abs=0.1)
@@ -81,13 +83,29 @@ def test_suite_without_an_expert_says_how_to_get_one(cli, tmp_path):
     assert code == 2 and "xmorph expert train --morphology ant" in err
 
 
-def test_sweep_cells_cover_the_grid():
-    from xmorph.suite import sweep_cells
+def test_experiment_cells_cover_the_grid_and_groups_are_told_apart_by_label():
+    from xmorph.errors import XmorphError
+    from xmorph.suite import experiment_cells, experiment_groups, load_experiment
 
-    cells = sweep_cells({"base": {"expert": "point", "imitator": "point"}, "grid": {"beta": [0.01, 0.1],
-                         "sigma": [0.1, 0.2]}, "seeds": [0, 1]})
+    spec = {"methods": ["sail"], "expert": "point", "imitators": ["point"], "seeds": [0, 1],
+            "grid": {"beta": [0.01, 0.1], "sigma": [0.1, 0.2]}}
+    cells = experiment_cells(experiment_groups(load_experiment(spec)))
     assert len(cells) == 8 and len({c.name for c in cells}) == 8
-    assert cells[0].config == {"expert": "point", "imitator": "point", "beta": 0.01, "sigma": 0.1, "seed": 0}
+    assert cells[0].name == "point-sail-beta=0.01-sigma=0.1-s0" and cells[0].variant == "beta=0.01-sigma=0.1"
+    assert cells[0].config == {"imitator": "point", "seed": 0, "expert": "point", "steps_per_iteration": 2048,
+                               "beta": 0.01, "sigma": 0.1}
+    # groups override the experiment's keys; `set` merges, nested fields in either spelling
+    spec = {"methods": ["sail"], "imitators": ["ant"], "mazes": ["umaze"], "steps": 4096, "set": {"ppo.lr": 1e-4},
+            "groups": [{"label": "a"}, {"label": "b", "mazes": ["medium"], "set": {"ppo": {"target_kl": 0.02}}}]}
+    a, b = experiment_cells(experiment_groups(load_experiment(spec), {"seeds": [3]}))
+    assert (a.name, b.name) == ("ant-umaze-sail-a-s3", "ant-medium-sail-b-s3")
+    assert a.config["iterations"] == 2 and b.config["ppo"] == {"lr": 1e-4, "target_kl": 0.02}
+    with pytest.raises(XmorphError, match="two cells are named"):
+        experiment_cells(experiment_groups(load_experiment({**spec, "groups": [{}, {"set": {"beta": 0.1}}]})))
+    with pytest.raises(XmorphError, match="unknown key 'seed'"):
+        load_experiment({"imitators": ["ant"], "seed": 0})
+    with pytest.raises(XmorphError, match="unknown experiment 'nope'.*mismatch"):
+        load_experiment("nope")
 
 
 def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
@@ -122,7 +140,7 @@ def test_the_mismatch_table_says_how_episodes_failed_where_cells_recorded_it():
 
 
 def test_mismatch_summary_targets_need_every_baseline_beaten():
-    from benchmarks.mismatch_summary import targets
+    from benchmarks.tables import mismatch_targets as targets
 
     def row(body, method, ret):
         return {"imitator": body, "method": method, "mean_return": ret, "percent_of_expert": ret,
@@ -242,16 +260,17 @@ def test_suite_overrides_reach_the_methods_that_have_them_and_a_typo_is_refused(
     field no method has (a typo) is an error with a did-you-mean, not silently ignored."""
     from xmorph.config import ConfigError
     from xmorph.errors import XmorphError
-    from xmorph.suite import Cell, mismatch_cells, run_cell
+    from xmorph.suite import Cell, experiment_cells, experiment_groups, load_experiment, run_cell
 
     demos = {"swimmer": str(random_flat_dataset("swimmer", steps=20))}
-    cells = mismatch_cells(demos, ["light_swimmer"], ["bc", "sail"], [0], 128, 64,
-                           overrides={"ppo": {"target_kl": 0.02}, "kl_coef": 0.5})
-    bc, sail = cells
+    mismatch = load_experiment("mismatch")
+    asked = {"imitators": ["light_swimmer"], "methods": ["bc", "sail"], "steps": 128, "steps_per_iteration": 64}
+    bc, sail = experiment_cells(experiment_groups(mismatch, {**asked, "set": {"ppo.target_kl": 0.02,
+                                                                              "kl_coef": 0.5}}), demos)
     assert "ppo" not in bc.config and "kl_coef" not in bc.config and "iterations" not in bc.config
     assert sail.config["ppo"] == {"target_kl": 0.02} and sail.config["kl_coef"] == 0.5
     with pytest.raises(ConfigError, match="kl_coeff.*did you mean 'kl_coef'"):
-        mismatch_cells(demos, ["light_swimmer"], ["bc", "sail"], [0], 128, 64, overrides={"kl_coeff": 0.1})
+        experiment_cells(experiment_groups(mismatch, {**asked, "set": {"kl_coeff": 0.1}}), demos)
     config = {**bc.config, "updates": 5, "hidden": [16], "eval_episodes": 1}
     first = run_cell(Cell("bc", "bc", config, eval_episodes=1), tmp_path)
     assert run_cell(Cell("bc", "bc", config, eval_episodes=1), tmp_path) == first
@@ -335,9 +354,9 @@ def test_suite_progress_counts_cells_with_an_eta():
     assert _progress(12, 12, 3725.0) == "[12/12 cells, 1:02:05 elapsed]"
 
 
-def test_a_sweep_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
+def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
     """A Ray head (no CPUs of its own) and one worker node, started as separate processes with `ray start` as on
-    a cluster, sharing an authentication token; a two-cell sweep driven through --address by a third process
+    a cluster, sharing an authentication token; a two-cell grid driven through --address by a third process
     runs its cells on the worker and writes their results to the shared run folder."""
     import os
     import secrets
@@ -361,20 +380,20 @@ def test_a_sweep_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
                         *common], check=True, capture_output=True, env=env, timeout=120)
         subprocess.run([ray, "start", f"--address={address}", "--num-cpus=1", "--node-ip-address=127.0.0.1",
                         "--disable-usage-stats"], check=True, capture_output=True, env=env, timeout=120)
-        sweep = tmp_path / "sweep.yaml"
-        sweep.write_text(yaml.safe_dump({"method": "bc", "base": {"expert": "point", "imitator": "point",
-                                                                  "num_demos": 2, "updates": 20, "hidden": [16]},
+        sweep = tmp_path / "lr.yaml"
+        sweep.write_text(yaml.safe_dump({"methods": ["bc"], "expert": "point", "imitators": ["point"],
+                                         "num_demos": 2, "set": {"updates": 20, "hidden": [16]},
                                          "grid": {"lr": [1e-3, 3e-4]}, "eval_episodes": 1}))
         # the driver in a process of its own, as on a cluster (this one has met local Ray instances' tokens)
-        done = subprocess.run([sys.executable, "-m", "xmorph.cli", "sweep", str(sweep), "--out",
+        done = subprocess.run([sys.executable, "-m", "xmorph.cli", "suite", str(sweep), "--out",
                                str(tmp_path / "out"), "--address", address], capture_output=True, text=True,
                               env=env, timeout=600)
         assert done.returncode == 0, done.stderr[-3000:]
         out = done.stdout
-        results = json.loads((tmp_path / "out" / "sweep.json").read_text())
-        assert sorted(r["name"] for r in results) == ["lr=0.0003-s0", "lr=0.001-s0"]
-        assert "[2/2 cells" in out
+        results = json.loads((tmp_path / "out" / "lr.json").read_text())["cells"]
+        assert sorted(r["name"] for r in results) == ["point-bc-lr=0.0003-s0", "point-bc-lr=0.001-s0"]
+        assert "[2/2 cells" in out and "| point | - | bc (lr=0.001) |" in out
         for r in results:
-            assert (tmp_path / "out" / r["name"] / "result.json").is_file()
+            assert (tmp_path / "out" / "cells" / r["name"] / "result.json").is_file()
     finally:
         subprocess.run([ray, "stop", "--force"], capture_output=True, env=env, timeout=120)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -29,11 +28,10 @@ from xmorph.experts.trained import evaluate_expert, expert_info, load_expert_pol
 from xmorph.maze import get_maze, load_maze_dir
 from xmorph.methods import METHODS, check_fields, for_method, method_class
 from xmorph.morphology import get_morphology, load_morphology_dir
-from xmorph.registry import read_yaml
 from xmorph.rl.algorithm import TrainingDiverged
 from xmorph.rl.policy import Actor, load_policy, load_policy_module, saved_config
 from xmorph.runs import Run, default_run_name, latest_checkpoint
-from xmorph.suite import run_cells, run_mismatch_suite, sweep_cells
+from xmorph.suite import experiment_names, load_experiment, run_experiment
 from xmorph.video import check_video_path, record_video
 
 RUNS_DIR = "runs"
@@ -155,36 +153,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a keyword of the SB3 algorithm, e.g. --set gamma=0.9999 (repeatable; values are YAML)")
     p.set_defaults(func=cmd_expert)
 
-    p = sub.add_parser("suite", help="a suite of runs as Ray tasks (local, or a cluster with --address)")
-    s = p.add_subparsers(dest="suite", required=True, metavar="SUITE")
-    m = s.add_parser("mismatch", help="heavy/light/disabled ant and swimmer: SAIL, BC, GAIL, BC+GAIL, AIRL")
-    m.add_argument("--out", default="runs/suite-mismatch", help="suite folder (rerun to resume)")
-    m.add_argument("--experts-dir", default=str(EXPERTS_DIR),
-                   help="holds <body>/expert.zip (xmorph expert train); default: the experts xmorph ships")
-    m.add_argument("--imitators", nargs="+", default=None,
-                   help="default: the paper's six; or any body built on a standard one (`base: ant`, e.g. from "
-                        "--morphology-dir), taught by that body's expert")
-    m.add_argument("--methods", nargs="+", default=None, help="default: sail bc gail bc_gail airl")
-    m.add_argument("--seeds", type=int, nargs="+", default=[0])
-    m.add_argument("--steps", type=int, default=300_000, help="env steps per cell (default: 300k)")
-    m.add_argument("--steps-per-iteration", type=int, default=2048)
-    m.add_argument("--num-demos", type=int, default=20)
-    m.add_argument("--eval-episodes", type=int, default=20)
-    m.add_argument("--address", default=None, help="a Ray cluster (default: a local Ray instance)")
-    m.add_argument("--num-cpus", type=int, default=None,
+    p = sub.add_parser("suite", help="an experiment: its cells as Ray tasks (local, or a cluster with --address), "
+                                     "then its table")
+    p.add_argument("experiment", metavar="EXPERIMENT",
+                   help=f"a shipped experiment ({', '.join(experiment_names())}) or an experiment YAML (methods, "
+                        "imitators, mazes, seeds, steps, set, grid, groups: see docs/guide.md)")
+    p.add_argument("--out", default=None, help="suite folder, resumed if it exists (default: runs/suite-<name>)")
+    p.add_argument("--experts-dir", default=str(EXPERTS_DIR),
+                   help="holds <body>/expert.zip for `demos: expert` (xmorph expert train); default: the experts "
+                        "xmorph ships")
+    p.add_argument("--imitators", nargs="+", default=None,
+                   help="replace the experiment's; with `demos: expert`, any body built on a standard one (`base: "
+                        "ant`, e.g. from --morphology-dir), taught by that body's expert")
+    p.add_argument("--methods", nargs="+", default=None, help="replace the experiment's")
+    p.add_argument("--mazes", nargs="+", default=None, help="replace the experiment's")
+    p.add_argument("--seeds", type=int, nargs="+", default=None, help="replace the experiment's")
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument("--steps", type=int, default=None, help="env steps per cell (replace the experiment's)")
+    budget.add_argument("--iterations", type=int, default=None, help="PPO iterations per cell (instead of steps)")
+    p.add_argument("--steps-per-iteration", type=int, default=None)
+    p.add_argument("--num-demos", type=int, default=None)
+    p.add_argument("--eval-episodes", type=int, default=None)
+    p.add_argument("--address", default=None, help="a Ray cluster (default: a local Ray instance)")
+    p.add_argument("--num-cpus", type=int, default=None,
                    help="cells run at once on the local Ray instance (default: every core)")
-    m.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="a config field for every cell, e.g. --set kl_coef=0.5 or --set ppo.target_kl=0.03 "
                         "(repeatable; values are YAML)")
     p.set_defaults(func=cmd_suite)
-
-    p = sub.add_parser("sweep", help="every combination of a YAML grid, as Ray tasks")
-    p.add_argument("config", help="YAML: method, base (config fields), grid (field: [values]), seeds")
-    p.add_argument("--out", default=None, help="sweep folder (default: runs/sweep-<config name>; rerun to resume)")
-    p.add_argument("--address", default=None)
-    p.add_argument("--num-cpus", type=int, default=None,
-                   help="cells run at once on the local Ray instance (default: every core)")
-    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
     s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
@@ -431,23 +427,20 @@ def _evaluate_sb3_model(args: argparse.Namespace) -> int:
 
 
 def cmd_suite(args: argparse.Namespace) -> int:
-    overrides = parse_overrides(args.set)
-    table = run_mismatch_suite(args.out, args.experts_dir, args.imitators, args.methods, args.seeds, args.steps,
-                               args.steps_per_iteration, args.num_demos, args.eval_episodes, args.address,
-                               overrides, num_cpus=args.num_cpus)
-    print((Path(args.out) / "mismatch.md").read_text().rstrip())
-    print(f"wrote {Path(args.out) / 'mismatch.md'} and mismatch.json ({len(table['rows'])} rows)")
-    return 0
-
-
-def cmd_sweep(args: argparse.Namespace) -> int:
-    spec = read_yaml(Path(args.config))
-    out = Path(args.out or Path(RUNS_DIR) / f"sweep-{Path(args.config).stem}")
-    results = run_cells(sweep_cells(spec), out, address=args.address, num_cpus=args.num_cpus)
-    (out / "sweep.json").write_text(json.dumps(results, indent=2) + "\n")
-    for r in results:
-        print(r["name"], yaml.safe_dump(r["evaluation"], default_flow_style=True).strip())
-    print(f"wrote {out / 'sweep.json'}")
+    experiment = load_experiment(args.experiment)
+    keys = ("imitators", "methods", "mazes", "seeds", "steps", "iterations", "steps_per_iteration", "num_demos",
+            "eval_episodes")
+    overrides = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+    if args.steps is not None or args.iterations is not None:  # the command line's budget replaces either
+        experiment = {k: v for k, v in experiment.items() if k not in ("steps", "iterations")}
+        experiment["groups"] = [{k: v for k, v in g.items() if k not in ("steps", "iterations")}
+                                for g in experiment.get("groups", [])]
+    overrides["set"] = parse_overrides(args.set)
+    out = Path(args.out or Path(RUNS_DIR) / f"suite-{experiment['name']}")
+    summary = run_experiment(experiment, out, args.experts_dir, overrides, args.address, args.num_cpus)
+    name = experiment["name"]
+    print((out / f"{name}.md").read_text().rstrip())
+    print(f"wrote {out / f'{name}.md'} and {name}.json ({len(summary['rows'])} rows, {len(summary['cells'])} cells)")
     return 0
 
 

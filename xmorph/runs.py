@@ -22,13 +22,18 @@ import fcntl
 import json
 import math
 import os
+import platform
 import re
 import shutil
+import subprocess
+import sys
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
+import mujoco
+import numpy
 import torch
 import yaml
 
@@ -346,3 +351,45 @@ def _plain(value: Any) -> Any:
     if isinstance(value, Path):
         return str(value)
     return value
+
+
+# ---- provenance ---------------------------------------------------------------------------------------------
+def provenance(command: str | None = None) -> dict[str, Any]:
+    """What a result records beside its numbers: the command (default: this process's), the commit of the code
+    (when it runs from a git checkout), the date and the machine."""
+    if command is None:
+        program = Path(sys.argv[0]).name
+        command = " ".join([program if program == "xmorph" else f"python {sys.argv[0]}", *sys.argv[1:]])
+    return {
+        "command": command,
+        "commit": _git("rev-parse", "HEAD"),
+        "dirty": bool(_git("status", "--porcelain", "--untracked-files=no").replace("unknown", "")),
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+                    # chaotic rollouts (an ant's return) differ between CPU models and instruction sets
+                    "cpu_model": _cpu_info("model name"), "cpu_avx512": "avx512f" in _cpu_info("flags").split(),
+                    "cpus": os.cpu_count(), "python": platform.python_version(), "torch": torch.__version__,
+                    "numpy": numpy.__version__, "mujoco": mujoco.__version__,  # a new MuJoCo moves the numbers
+                    "torch_threads": torch.get_num_threads(),
+                    # other jobs on the machine slow a timing down: the 1-minute load average when it started
+                    "load_average_1min": os.getloadavg()[0]},
+    }
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _cpu_info(key: str) -> str:
+    """The first `key` line of /proc/cpuinfo (Linux), or '' elsewhere."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith(key):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return ""

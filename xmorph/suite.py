@@ -31,17 +31,19 @@ import numpy as np
 import torch
 import yaml
 
-from xmorph.assets import EXPERTS_DIR, REFERENCE_DIR
+from xmorph.assets import EXPERIMENTS_DIR, EXPERTS_DIR, REFERENCE_DIR
 from xmorph.demos import collect_demonstrations, save_minari
-from xmorph.errors import XmorphError
+from xmorph.config import merge
+from xmorph.errors import UnknownNameError, XmorphError
 from xmorph.experts.trained import load_expert_policy
 from xmorph.maze import PATH_ENV_VAR as MAZE_PATH, REGISTRY as MAZES
 from xmorph.methods import check_fields, config_fields, for_method, method_class
 from xmorph.morphology import PATH_ENV_VAR as MORPHOLOGY_PATH, REGISTRY as MORPHOLOGIES, get_morphology
 from xmorph.registration import make_task_env
 from xmorph.registry import read_yaml
+from xmorph.rl.policy import Actor, load_policy_module
 from xmorph.rl.ppo import PPOConfig
-from xmorph.runs import atomic_write_text
+from xmorph.runs import atomic_write_text, provenance
 from xmorph.tasks import make_task
 
 _REFERENCE = read_yaml(REFERENCE_DIR / "mismatch.yaml")["bodies"]
@@ -75,6 +77,12 @@ class Cell:
     config: dict[str, Any] = field(default_factory=dict)
     """Fields of the method's config."""
     eval_episodes: int = 20
+    """Episodes of the final policy's evaluation."""
+    score_init: bool = False
+    """Also evaluate the policy the method pre-trained (SAIL's init, the paper's "our init") over as many."""
+    variant: str = ""
+    """What sets the cell apart from the others of its (imitator, maze, method) beside the seed: its group's label
+    or grid values; rows of the table are per variant."""
 
 
 def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
@@ -89,11 +97,18 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     model.learn(run_dir=run_dir, resume=(run_dir / "config.yaml").is_file(), progress=False)
     cfg = model.config
     task = make_task(cfg.imitator, cfg.maze)
+    result = {"name": cell.name, "method": cell.method, "variant": cell.variant, "config": cell.config}
     try:
-        evaluation = task.evaluate(model.actor(), cell.eval_episodes)
+        result["evaluation"] = task.evaluate(model.actor(), cell.eval_episodes)
+        pretrained = run_dir / "checkpoints" / "pretrained.pt"
+        if cell.score_init and pretrained.is_file():
+            result["init_evaluation"] = task.evaluate(Actor(load_policy_module(pretrained)), cell.eval_episodes)
     finally:
         task.close()
-    result = {"name": cell.name, "method": cell.method, "config": cell.config, "evaluation": evaluation}
+    timings = getattr(model, "timings", {})  # seconds per phase, kept across a resume; collect_in_env is in collect
+    result.update(env_steps=getattr(model, "env_steps", 0),
+                  train_seconds=float(sum(v for k, v in timings.items() if k != "collect_in_env")),
+                  learning_curve=learning_curve(run_dir))
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(done, json.dumps(result, indent=2) + "\n")
     return result
@@ -244,24 +259,211 @@ def _progress(done: int, total: int, elapsed: float) -> str:
     return f"[{done}/{total} cells, {clock(elapsed)} elapsed{eta}]"
 
 
-# ---- the dynamics-mismatch suite -------------------------------------------------------------------------------
-def mismatch_cells(demos: dict[str, str], imitators: list[str], methods: list[str], seeds: list[int],
-                   steps: int, steps_per_iteration: int = 2048, eval_episodes: int = 20,
-                   overrides: dict[str, Any] | None = None) -> list[Cell]:
-    """Cells for every (imitator, method, seed); `demos[expert]` is the expert's Minari dataset; `overrides`
-    are config fields set in every cell whose method has them (a field no method has is an error)."""
-    overrides = overrides or {}
-    check_fields(overrides, methods)
-    iterations = max(1, steps // steps_per_iteration)
-    cells = []
-    for imitator, method, seed in itertools.product(imitators, methods, seeds):
-        expert = expert_body(imitator)
-        base = {"expert": expert, "imitator": imitator, "maze": None, "demos": demos[expert], "seed": seed,
-                "iterations": iterations, "steps_per_iteration": steps_per_iteration, **overrides}
-        cells.append(Cell(f"{imitator}-{method}-s{seed}", method, for_method(method, base), eval_episodes))
-    return cells
+# ---- experiments ------------------------------------------------------------------------------------------------
+EXPERIMENT_KEYS = {
+    "description": "what the experiment measures (shown in its table's header)",
+    "methods": "methods by name (xmorph.methods.METHODS)",
+    "expert": "the demonstrating body (default: the method's, point); with `demos: expert` each imitator's own",
+    "imitators": "imitating bodies",
+    "mazes": "maze names, or null for the body's standard task (default: the method's maze)",
+    "demos": "'expert': record num_demos episodes of each expert body's shipped expert.zip once, as a Minari "
+             "dataset shared by every cell; 'generated' (default): each cell makes its own (the point's planner); "
+             "or a Minari dataset's folder",
+    "num_demos": "demonstrations (with `demos: expert`, recorded per expert; default 20)",
+    "seeds": "seeds, a cell each",
+    "steps": "env steps per cell (iterations = steps // steps_per_iteration)",
+    "iterations": "PPO iterations per cell (instead of steps)",
+    "steps_per_iteration": "env steps per PPO iteration",
+    "eval_episodes": "episodes of each cell's final evaluation",
+    "score_init": "also evaluate each cell's pre-trained policy (SAIL's init)",
+    "set": "config fields for every cell (nested ones as `ppo: {target_kl: 0.02}` or `ppo.target_kl: 0.02`)",
+    "grid": "config field -> list of values: a cell for every combination",
+    "label": "a group's name in its cells' names and the table's rows",
+    "groups": "a list of groups, each of the keys above, overriding the experiment's own for its cells",
+}
+"""The keys of an experiment YAML (``xmorph suite EXPERIMENT``), with what each means."""
+_EXPERIMENT_DEFAULTS = {"methods": ["sail"], "seeds": [0], "demos": "generated", "eval_episodes": 20,
+                        "score_init": False}
 
 
+def experiment_names() -> list[str]:
+    """The experiments xmorph ships (``xmorph suite NAME``)."""
+    return sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.yaml"))
+
+
+def load_experiment(spec: str | os.PathLike | dict[str, Any]) -> dict[str, Any]:
+    """An experiment from a shipped name, a YAML file or a dict, its keys checked; `name` is the file's stem."""
+    if isinstance(spec, dict):
+        data, name = dict(spec), spec.get("name", "experiment")
+    else:
+        path = Path(spec)
+        if not path.is_file() and not str(spec).endswith((".yaml", ".yml")):
+            if str(spec) not in experiment_names():
+                raise UnknownNameError("experiment", str(spec), experiment_names())
+            path = EXPERIMENTS_DIR / f"{spec}.yaml"
+        data, name = read_yaml(path), path.stem
+        if not isinstance(data, dict):
+            raise XmorphError(f"{path}: an experiment is a mapping of {', '.join(EXPERIMENT_KEYS)}")
+    data.pop("name", None)
+    for group in [data, *data.get("groups", [])]:
+        unknown = set(group) - set(EXPERIMENT_KEYS) - ({"groups"} if group is data else set())
+        if unknown or (group is not data and "groups" in group):
+            bad = sorted(unknown) or ["groups"]
+            raise XmorphError(f"experiment {name}: unknown key {bad[0]!r} (keys: {', '.join(EXPERIMENT_KEYS)})")
+    return {"name": name, **data}
+
+
+def experiment_groups(experiment: dict[str, Any], overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """The experiment's groups, each with every key resolved (its own, else the experiment's, else the default);
+    `overrides` (the command line's) replace a key in every group, except `set`, which is merged."""
+    overrides = dict(overrides or {})
+    extra_set = unflatten(overrides.pop("set", {}) or {})
+    top = {k: v for k, v in experiment.items() if k not in ("name", "groups")}
+    groups = []
+    for group in experiment.get("groups") or [{}]:
+        merged = {**_EXPERIMENT_DEFAULTS, **top, **group, **overrides}
+        merged["set"] = merge(merge(unflatten(top.get("set") or {}), unflatten(group.get("set") or {})),
+                                   extra_set)
+        if "steps" in merged and "iterations" in merged:
+            raise XmorphError(f"experiment {experiment['name']}: give steps or iterations, not both")
+        if not merged.get("imitators"):
+            raise XmorphError(f"experiment {experiment['name']}: a group has no imitators")
+        groups.append(merged)
+    return groups
+
+
+def experiment_cells(groups: list[dict[str, Any]], demos: dict[str, str] | None = None) -> list[Cell]:
+    """A cell per (imitator, maze, method, grid values, seed) of each group; `demos[expert]` is the dataset
+    recorded for the groups with ``demos: expert``. A cell's name says what it is: imitator[-maze]-method
+    [-label][-grid values]-s<seed>; two cells of one name (groups not told apart by a label) are an error."""
+    cells: dict[str, Cell] = {}
+    for g in groups:
+        methods = list(g["methods"])
+        for method in methods:
+            method_class(method)
+        grid = dict(g.get("grid") or {})
+        check_fields({**g["set"], **unflatten(grid)}, methods, flag="experiment field")
+        mazes = g["mazes"] if "mazes" in g else [_DEFAULT]
+        combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())] if grid else [{}]
+        for imitator, maze, method, combo, seed in itertools.product(g["imitators"], mazes, methods, combos,
+                                                                      g["seeds"]):
+            base: dict[str, Any] = {"imitator": imitator, "seed": seed}
+            if g["demos"] == "expert":
+                base.update(expert=expert_body(imitator), maze=None, demos=demos[expert_body(imitator)])
+            else:
+                base.update({k: g[k] for k in ("expert", "num_demos") if g.get(k) is not None})
+                if g["demos"] != "generated":
+                    base["demos"] = str(g["demos"])
+                if maze is not _DEFAULT:
+                    base["maze"] = None if maze in (None, "none") else maze
+            per_iteration = g.get("steps_per_iteration") or _steps_per_iteration(method)
+            if per_iteration:
+                base["steps_per_iteration"] = per_iteration
+            if "steps" in g and per_iteration:
+                base["iterations"] = max(1, int(g["steps"]) // int(per_iteration))
+            elif "iterations" in g:
+                base["iterations"] = int(g["iterations"])
+            config = for_method(method, {**base, **merge(g["set"], unflatten(combo))})
+            variant = "-".join([g.get("label", ""), *(f"{k}={v}" for k, v in combo.items())]).strip("-")
+            name = "-".join(str(p) for p in (imitator, "" if maze in (_DEFAULT, None, "none") else maze, method,
+                                             variant, f"s{seed}") if p != "")
+            if name in cells:
+                raise XmorphError(f"two cells are named {name}: give each group a `label`")
+            cells[name] = Cell(name, method, config, int(g["eval_episodes"]), bool(g["score_init"]), variant)
+    return list(cells.values())
+
+
+_DEFAULT = object()  # a group without `mazes`: the method's own maze
+
+
+def _steps_per_iteration(method: str) -> int | None:
+    """The method's default env steps per iteration (None: it does not iterate on env steps, as BC)."""
+    return getattr(method_class(method).config_class(), "steps_per_iteration", None)
+
+
+def unflatten(values: dict[str, Any]) -> dict[str, Any]:
+    """``{"ppo.target_kl": 0.02}`` as ``{"ppo": {"target_kl": 0.02}}``."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        head, _, rest = str(key).partition(".")
+        out = merge(out, {head: unflatten({rest: value})} if rest else {head: value})
+    return out
+
+
+def record_expert_demos(experts: set[str], experts_dir: str | Path, out: Path, num_demos: int) -> tuple[dict, dict]:
+    """Each expert's shipped policy recorded once as a Minari dataset under out/demos (reused on a rerun), and
+    each expert's committed return: ({expert: dataset folder}, {expert: return})."""
+    demos, returns = {}, {}
+    for expert in sorted(experts):
+        zip_path = Path(experts_dir) / expert / "expert.zip"
+        if not zip_path.is_file():
+            raise XmorphError(f"no {expert} expert at {zip_path}: train one with `xmorph expert train "
+                              f"--morphology {expert}` (or pass --experts-dir)")
+        returns[expert] = json.loads((zip_path.parent / "expert.json").read_text())["evaluation"]["mean_return"]
+        dataset_id = f"xmorph/{expert}-expert-v0"
+        folder = out / "demos" / dataset_id
+        if not (folder / "data" / "metadata.json").is_file():
+            env = make_task_env(expert)
+            trajectories = collect_demonstrations(env, load_expert_policy(zip_path), num_demos, seed=0,
+                                                  only_successful=False, progress=False)
+            folder = save_minari(trajectories, dataset_id, env, out / "demos",
+                                 description=f"{num_demos} episodes of {zip_path}")
+            env.close()
+        demos[expert] = str(folder)
+    return demos, returns
+
+
+def run_experiment(spec: str | os.PathLike | dict[str, Any], out: str | Path, experts_dir: str | Path = EXPERTS_DIR,
+                   overrides: dict[str, Any] | None = None, address: str | None = None,
+                   num_cpus: int | None = None) -> dict[str, Any]:
+    """Run an experiment's cells as Ray tasks into out/cells/ (resumable) and write its table as out/<name>.md
+    and its summary (the experiment as run, where and from what, every cell's result, the table's rows) as
+    out/<name>.json: the run summary a results table is made from."""
+    experiment = load_experiment(spec)
+    out = Path(out)
+    groups = experiment_groups(experiment, overrides)
+    by_demos = [g for g in groups if g["demos"] == "expert"]
+    if len({g.get("num_demos") for g in by_demos}) > 1:
+        raise XmorphError(f"experiment {experiment['name']}: groups recording expert demonstrations must agree "
+                          "on num_demos (one dataset per expert)")
+    experts = {expert_body(i) for g in by_demos for i in g["imitators"]}
+    demos, expert_returns = record_expert_demos(experts, experts_dir, out, by_demos[0].get("num_demos") or 20) \
+        if by_demos else ({}, {})
+    started = provenance()
+    results = run_cells(experiment_cells(groups, demos), out / "cells", address=address, num_cpus=num_cpus)
+    if by_demos:
+        imitators = sorted({r["config"]["imitator"] for r in results})
+        episodes = max(g["eval_episodes"] for g in by_demos)
+        as_is = {i: expert_as_is(Path(experts_dir) / expert_body(i) / "expert.zip", i, episodes,
+                                 out / "expert_as_is" / f"{i}.json") for i in imitators}
+        markdown, table = mismatch_table(results, expert_returns, as_is)
+    else:
+        markdown, table = cells_table(results)
+    uniform = lambda key: groups[0].get(key) if len({str(g.get(key)) for g in groups}) == 1 else None  # noqa: E731
+    summary = {"experiment": experiment["name"], "description": experiment.get("description", ""),
+               "groups": groups, "steps_per_cell": uniform("steps"), "eval_episodes": uniform("eval_episodes"),
+               **started, "date_finished": provenance()["date"], "cells": results, **table}
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / f"{experiment['name']}.md", markdown)
+    atomic_write_text(out / f"{experiment['name']}.json", json.dumps(summary, indent=2, default=str) + "\n")
+    return summary
+
+
+def learning_curve(run_dir: Path) -> list[list[float]]:
+    """[iteration, evaluation score] from a run's metrics (iteration 0: the pre-trained init, if scored): the
+    success rate in a maze, else the mean return."""
+    path = run_dir / "metrics.jsonl"
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+    curve = []
+    for row in rows:
+        for prefix in ("init/", "eval/"):
+            key = next((f"{prefix}{m}" for m in ("success_rate", "mean_return") if f"{prefix}{m}" in row), None)
+            if key:
+                curve.append([row["step"], row[key]])
+    return curve
+
+
+# ---- tables ---------------------------------------------------------------------------------------------------
 def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, float],
                    expert_as_is: dict[str, float] | None = None) -> tuple[str, dict]:
     """Markdown and JSON: mean +- std over seeds of each cell's mean return, percent of the expert, the paper's;
@@ -269,7 +471,7 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
     what a user gets without imitation learning."""
     groups: dict[tuple[str, str], list[dict[str, float]]] = {}
     for r in results:
-        key = (r["config"]["imitator"], r["method"])
+        key = (r["config"]["imitator"], _method_label(r))
         groups.setdefault(key, []).append(r["evaluation"])
     rows = []
     for (imitator, method), evaluations in sorted(groups.items()):
@@ -299,6 +501,41 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
+def _method_label(result: dict[str, Any]) -> str:
+    """A row's method: its name, with the cell's variant (its group's label, its grid values) if it has one."""
+    return f"{result['method']} ({result['variant']})" if result.get("variant") else result["method"]
+
+
+def cells_table(results: list[dict[str, Any]]) -> tuple[str, dict]:
+    """Markdown and JSON, a row per (imitator, maze, method and variant): the success rate in a maze (else the
+    mean return) of the final policy, mean +- std over seeds and per seed, the init's where it was scored, the
+    env steps and minutes of training."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
+    for r in results:
+        groups.setdefault((r["config"]["imitator"], r["config"].get("maze") or "-", _method_label(r)), []).append(r)
+    rows = []
+    for (imitator, maze, method), cells in sorted(groups.items()):
+        metric = "success_rate" if "success_rate" in cells[0]["evaluation"] else "mean_return"
+        final = [c["evaluation"][metric] for c in cells]
+        init = [c["init_evaluation"][metric] for c in cells if "init_evaluation" in c]
+        rows.append({"imitator": imitator, "maze": maze, "method": method, "metric": metric,
+                     "seeds": [c["config"].get("seed") for c in cells], "per_seed": final,
+                     "mean": float(np.mean(final)), "std": float(np.std(final)),
+                     "init_per_seed": init, "init_mean": float(np.mean(init)) if init else None,
+                     "episodes": cells[0]["evaluation"].get("episodes"),
+                     "env_steps": int(np.mean([c.get("env_steps", 0) for c in cells])),
+                     "train_minutes": float(np.mean([c.get("train_seconds", 0.0) for c in cells])) / 60})
+    lines = ["| imitator | maze | method | final: mean +- std over seeds (per seed) | init | env steps | minutes |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        digits = 2 if r["metric"] == "success_rate" else 1
+        per_seed = ", ".join(f"{x:.{digits}f}" for x in r["per_seed"])
+        init = "-" if r["init_mean"] is None else f"{r['init_mean']:.{digits}f}"
+        lines.append(f"| {r['imitator']} | {r['maze']} | {r['method']} | {r['mean']:.{digits}f} +- "
+                     f"{r['std']:.{digits}f} ({per_seed}) | {init} | {r['env_steps']:,} | {r['train_minutes']:.1f} |")
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
 def percent_text(value: float | None) -> str:
     return "-" if value is None else f"{value:.0f}%"
 
@@ -324,62 +561,3 @@ def expert_as_is(expert_zip: str | Path, imitator: str, episodes: int, cache: Pa
     cache.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(cache, json.dumps(evaluation, indent=2) + "\n")
     return evaluation["mean_return"]
-
-
-def run_mismatch_suite(out: str | Path, experts_dir: str | Path = EXPERTS_DIR, imitators: list[str] | None = None,
-                       methods: list[str] | None = None, seeds: list[int] | None = None, steps: int = 300_000,
-                       steps_per_iteration: int = 2048, num_demos: int = 20, eval_episodes: int = 20,
-                       address: str | None = None, overrides: dict[str, Any] | None = None,
-                       num_cpus: int | None = None) -> dict[str, Any]:
-    """Record each expert's demonstrations once, run every cell on Ray, run each expert unchanged on each of its
-    imitators' bodies (the 'expert as is' column), write mismatch.md and mismatch.json."""
-
-    out = Path(out)
-    imitators = imitators or list(MISMATCH)
-    methods, seeds = methods or list(MISMATCH_METHODS), seeds or [0]
-    demos, expert_returns = {}, {}
-    for expert in sorted({expert_body(i) for i in imitators}):
-        zip_path = Path(experts_dir) / expert / "expert.zip"
-        if not zip_path.is_file():
-            raise XmorphError(f"no {expert} expert at {zip_path}: train one with `xmorph expert train "
-                              f"--morphology {expert}` (or pass --experts-dir)")
-        expert_returns[expert] = json.loads((zip_path.parent / "expert.json").read_text())["evaluation"]["mean_return"]
-        dataset_id = f"xmorph/{expert}-expert-v0"
-        folder = out / "demos" / dataset_id
-        if not (folder / "data" / "metadata.json").is_file():  # recorded once, reused by every cell and rerun
-            env = make_task_env(expert)
-            trajectories = collect_demonstrations(env, load_expert_policy(zip_path), num_demos, seed=0,
-                                                  only_successful=False, progress=False)
-            folder = save_minari(trajectories, dataset_id, env, out / "demos",
-                                 description=f"{num_demos} episodes of {zip_path}")
-            env.close()
-        demos[expert] = str(folder)
-    cells = mismatch_cells(demos, imitators, methods, seeds, steps, steps_per_iteration, eval_episodes, overrides)
-    results = run_cells(cells, out / "cells", address=address, num_cpus=num_cpus)
-    as_is = {i: expert_as_is(Path(experts_dir) / expert_body(i) / "expert.zip", i, eval_episodes,
-                             out / "expert_as_is" / f"{i}.json") for i in imitators}
-    markdown, table = mismatch_table(results, expert_returns, as_is)
-    table.update(steps_per_cell=steps, seeds=seeds, num_demos=num_demos, eval_episodes=eval_episodes,
-                 overrides=overrides or {})
-    (out / "mismatch.md").write_text(markdown)
-    (out / "mismatch.json").write_text(json.dumps(table, indent=2) + "\n")
-    return table
-
-
-# ---- user sweeps -----------------------------------------------------------------------------------------------
-def sweep_cells(spec: dict[str, Any]) -> list[Cell]:
-    """Cells from a sweep YAML: ``method`` (default sail), ``base`` (config fields), ``grid`` (field -> list of
-    values, every combination), ``seeds`` (list), ``eval_episodes``."""
-    method = spec.get("method", "sail")
-    method_class(method)
-    base, grid = dict(spec.get("base", {})), dict(spec.get("grid", {}))
-    check_fields({**base, **grid}, [method], flag="sweep field")
-    seeds = spec.get("seeds", [0])
-    cells = []
-    for values in itertools.product(*grid.values()) if grid else [()]:
-        combo = dict(zip(grid, values))
-        for seed in seeds:
-            label = "-".join(f"{k}={v}" for k, v in combo.items()) or method
-            cells.append(Cell(f"{label}-s{seed}", method, {**base, **combo, "seed": seed},
-                              spec.get("eval_episodes", 20)))
-    return cells

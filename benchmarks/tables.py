@@ -1,0 +1,246 @@
+"""Every results table of the README and the docs, from the committed run summaries under benchmarks/results/
+(nothing is trained or evaluated here):
+
+    python -m benchmarks.tables            # write docs/results/<table>.{md,json} and the copies embedded in pages
+    python -m benchmarks.tables --check    # exit 1, naming them, if any table or embedded copy is stale
+
+A page embeds a table between ``<!-- table: NAME -->`` and ``<!-- /table -->``; the generator rewrites what lies
+between. Each table below names the summaries it reads; a summary holds the command, commit and machine that
+made it (`xmorph suite`'s <experiment>.json, or a benchmark script's result file).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from benchmarks.common import RESULTS
+from xmorph.suite import percent_text
+
+ROOT = RESULTS.parent.parent
+OUT = ROOT / "docs" / "results"
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+EMBEDDED = re.compile(r"(<!-- table: (\w+) -->\n)(.*?)(<!-- /table -->)", re.S)
+
+MISMATCH_SOURCES = [  # later ones replace an earlier row of the same (imitator, method)
+    "mismatch_swimmer_bodies_all_methods", "mismatch_ant_bodies_baselines", "mismatch_disabled_ant_sail_kl01",
+    "mismatch_heavy_ant_sail_sigma01_kl01", "mismatch_light_ant_sail_kl01", "mismatch_disabled_swimmer_sail_kl01",
+    "mismatch_heavy_light_swimmer_sail_kl01"]
+"""The mismatch table's summaries: each body's row at the settings its SAIL was measured with."""
+BASELINES = ("bc", "gail", "airl")
+
+
+def _load(name: str) -> dict[str, Any]:
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def _glob(pattern: str) -> list[dict[str, Any]]:
+    return [json.loads(p.read_text()) for p in sorted(RESULTS.glob(f"{pattern}.json"))]
+
+
+def _spread(values: list[float], digits: int = 2) -> str:
+    per_seed = ", ".join(f"{x:.{digits}f}" for x in values)
+    if len(values) == 1:
+        return f"{values[0]:.{digits}f}"
+    return f"{np.mean(values):.{digits}f} +- {np.std(values):.{digits}f} ({per_seed})"
+
+
+# ---- point -> ant in the U-maze ---------------------------------------------------------------------------------
+def _antmaze_row(name: str, runs: list[dict], success_of, steps_of, note: str = "") -> dict | None:
+    if not runs:
+        return None
+    rates = [success_of(r) for r in runs]
+    return {"method": name, "seeds": [r.get("seed", r.get("config", {}).get("seed")) for r in runs],
+            "success_per_seed": rates, "success_mean": float(np.mean(rates)),
+            "success_std": float(np.std(rates)), "train_env_steps": steps_of(runs[0]), "note": note,
+            "commits": sorted({r["commit"][:7] for r in runs})}
+
+
+def antmaze() -> tuple[str, dict]:
+    """Point -> ant, U-maze: success over 100 evaluation episodes per seed of SAIL, its init and the baselines
+    (`benchmarks.antmaze_sail`, `benchmarks.antmaze_baselines`, `benchmarks.sail_point_umaze`)."""
+    sail = _glob("antmaze_umaze_sail_seed[0-9]")
+    final, steps = (lambda r: r["final"]["success_rate"]), (lambda r: r["sail_env_steps"])
+    rows = [
+        _antmaze_row("SAIL point -> ant (final)", sail, final, steps,
+                     f"plus {sail[0]['controller_env_steps']:,} controller pre-training steps (once per body) and "
+                     f"{sail[0]['config']['explore_steps']:,} exploration steps" if sail else ""),
+        _antmaze_row("(b) controller following f's subgoals, no RL (SAIL's init)", sail,
+                     lambda r: r["init"]["success_rate"], lambda r: 0, "the same runs before SAIL's iterations"),
+        _antmaze_row("(b) same, evaluated by the baseline script", _glob("antmaze_umaze_subgoals_seed*"),
+                     lambda r: r["evaluation"]["success_rate"], lambda r: 0),
+        _antmaze_row("(a) controller straight at the goal", _glob("antmaze_umaze_straight"),
+                     lambda r: r["evaluation"]["success_rate"], lambda r: 0, "deterministic: one evaluation"),
+        _antmaze_row("(c) plain PPO on the dense reward", _glob("antmaze_umaze_dense_ppo_seed*"),
+                     lambda r: r["evaluation"]["success_rate"], lambda r: r["ant_env_steps_trained"]),
+        _antmaze_row("point -> point SAIL, weak prior", _glob("point_umaze_sail_weak_seed0"), final,
+                     lambda r: r.get("env_steps", r.get("sail_env_steps")), "point steps, not ant steps"),
+        _antmaze_row("point -> point SAIL, default", _glob("point_umaze_sail_default_seed0"), final,
+                     lambda r: r.get("env_steps", r.get("sail_env_steps")), "point steps, not ant steps"),
+    ]
+    for path in sorted(RESULTS.glob("antmaze_umaze_sail_*_seed*.json")):  # variants: `--set ... --name VARIANT`
+        runs = [json.loads(path.read_text())]
+        settings = " ".join(re.findall(r"--set (\S+)", runs[0]["command"]))
+        variant = re.fullmatch(r"antmaze_umaze_sail_(.+)_seed\d+\.json", path.name).group(1)
+        rows.append(_antmaze_row(f"SAIL variant {variant} (final; init {runs[0]['init']['success_rate']:.2f})",
+                                 runs, final, steps, f"`--set {settings}`, earlier subgoal settings"))
+    rows = [r for r in rows if r is not None]
+    lines = ["| method | success (100 episodes per seed) | seeds | train env steps | commit | note |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(f"| {r['method']} | {_spread(r['success_per_seed'])} | {len(r['success_per_seed'])} | "
+                     f"{r['train_env_steps']:,} | {', '.join(r['commits'])} | {r['note']} |")
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
+# ---- the dynamics-mismatch suite --------------------------------------------------------------------------------
+def mismatch_rows(names: list[str]) -> list[dict[str, Any]]:
+    rows: dict[tuple[str, str], dict[str, Any]] = {}
+    for name in names:
+        result = _load(name)
+        for row in result["rows"]:
+            rows[(row["imitator"], row["method"])] = {**row, "source": name,
+                                                      "steps_per_cell": result["steps_per_cell"],
+                                                      "eval_episodes": result["eval_episodes"],
+                                                      "commit": result["commit"][:7]}
+    return [rows[key] for key in sorted(rows)]
+
+
+def mismatch_targets(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per imitator: SAIL's percent of expert against the paper's, and whether SAIL beats every baseline
+    measured for that body (a missing baseline counts as not beaten, so the check cannot pass by omission)."""
+    by_body: dict[str, dict[str, dict[str, Any]]] = {}
+    for row in rows:
+        by_body.setdefault(row["imitator"], {})[row["method"]] = row
+    checks = []
+    for body, methods in sorted(by_body.items()):
+        sail = methods.get("sail")
+        if sail is None:
+            continue
+        baselines = {m: methods[m]["mean_return"] for m in BASELINES if m in methods}
+        checks.append({
+            "imitator": body, "sail_percent_of_expert": sail["percent_of_expert"],
+            "paper_sail_percent_of_expert": sail["paper_sail_percent_of_expert"],
+            "reaches_paper_percent": sail["percent_of_expert"] >= sail["paper_sail_percent_of_expert"],
+            "best_baseline": max(baselines, key=baselines.get) if baselines else None,
+            "best_baseline_return": max(baselines.values()) if baselines else None,
+            "beats_all_baselines": len(baselines) == len(BASELINES)
+            and all(sail["mean_return"] > r for r in baselines.values())})
+    return checks
+
+
+def mismatch() -> tuple[str, dict]:
+    """The mismatch suite's table, each body's rows from the summary of the settings it was measured at."""
+    rows = mismatch_rows(MISMATCH_SOURCES)
+    checks = mismatch_targets(rows)
+    lines = ["| imitator | method | return (mean +- std over seeds) | episode length | ended early / flipped "
+             "| % of expert | paper SAIL % | expert as is | from (commit, steps per cell) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        length = f"{r['mean_episode_length']:.0f}" if "mean_episode_length" in r else "-"
+        failed = f"{percent_text(r.get('ended_early_percent'))} / {percent_text(r.get('flipped_percent'))}"
+        as_is = f"{r['expert_as_is_return']:.1f}" if "expert_as_is_return" in r else "-"
+        lines.append(f"| {r['imitator']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f} "
+                     f"({r['seeds']}) | {length} | {failed} | {r['percent_of_expert']:.0f}% | "
+                     f"{r['paper_sail_percent_of_expert']:.0f}% | {as_is} | `{r['source']}` ({r['commit']}, "
+                     f"{r['steps_per_cell']}) |")
+    lines += ["", "| imitator | SAIL % of expert | paper's | reached | best baseline | SAIL beats BC, GAIL and AIRL |",
+              "| --- | --- | --- | --- | --- | --- |"]
+    for c in checks:
+        best = f"{c['best_baseline']} {c['best_baseline_return']:.1f}" if c["best_baseline"] else "-"
+        lines.append(f"| {c['imitator']} | {c['sail_percent_of_expert']:.1f}% | "
+                     f"{c['paper_sail_percent_of_expert']:.1f}% | {'yes' if c['reaches_paper_percent'] else 'no'} "
+                     f"| {best} | {'yes' if c['beats_all_baselines'] else 'no'} |")
+    return "\n".join(lines) + "\n", {"sources": MISMATCH_SOURCES, "rows": rows, "targets": checks}
+
+
+# ---- torch threads ----------------------------------------------------------------------------------------------
+def threads() -> tuple[str, dict]:
+    """Seconds per SAIL iteration of the main job at 1 and 2 torch threads, alone and beside a busy process."""
+    result = _load("threads")
+    rows = []
+    for condition, label in (("alone", "alone"), ("beside_a_busy_process", "beside a process spinning on one core")):
+        one, two = (result[condition][k]["seconds_per_iteration"] for k in ("1_thread", "2_threads"))
+        rows.append({"condition": condition, "one_thread": one, "two_threads": two, "ratio": two / one})
+    lines = [f"| seconds per iteration ({result['iterations_timed']} iterations) | 1 thread | 2 threads | 2 / 1 |",
+             "| --- | --- | --- | --- |"]
+    lines += [f"| {label} | {r['one_thread']:.2f} | {r['two_threads']:.2f} | {r['ratio']:.2f} |"
+              for r, label in zip(rows, ("alone", "beside a process spinning on one core"))]
+    return "\n".join(lines) + "\n", {"source": "threads", "commit": result["commit"][:7], "rows": rows}
+
+
+# ---- the README's one line per headline -------------------------------------------------------------------------
+def headline() -> tuple[str, dict]:
+    """One line per headline result, from the other tables' data."""
+    maze = {r["method"]: r for r in antmaze()[1]["rows"]}
+    sail, init = maze["SAIL point -> ant (final)"], maze["(b) controller following f's subgoals, no RL (SAIL's init)"]
+    dense = maze["(c) plain PPO on the dense reward"]
+    rows = mismatch_rows(MISMATCH_SOURCES)
+    checks = {c["imitator"]: c for c in mismatch_targets(rows)}
+
+    def percents(kind: str) -> str:
+        bodies = [f"{k}_{kind}" for k in ("disabled", "heavy", "light")]
+        ours = " / ".join(f"{checks[b]['sail_percent_of_expert']:.0f}" for b in bodies)
+        paper = " / ".join(f"{checks[b]['paper_sail_percent_of_expert']:.0f}" for b in bodies)
+        return f"disabled / heavy / light {kind} {ours}% ({paper}%)"
+
+    beats = sum(c["beats_all_baselines"] for c in checks.values())
+    lines = ["| experiment | result | details |", "| --- | --- | --- |",
+             f"| point -> ant, U-maze, SAIL {sail['train_env_steps'] / 1e6:.0f}M steps, success over 100 episodes "
+             f"per seed (paper: 0.8) | {_spread(sail['success_per_seed'])} over {len(sail['seeds'])} seeds; SAIL's "
+             f"init {init['success_mean']:.2f}; PPO on the dense reward {dense['success_mean']:.2f} | "
+             "[antmaze](docs/experiments/antmaze.md) |",
+             f"| dynamics mismatch, SAIL at 300k steps, % of the expert's return (paper's % in brackets) | "
+             f"{percents('ant')}; {percents('swimmer')}; above BC, GAIL and AIRL on {beats} of {len(checks)} bodies "
+             "| [mismatch](docs/experiments/mismatch.md) |",
+             "| the paper's standard imitation benchmark (Table 1) | not measured yet | |"]
+    return "\n".join(lines) + "\n", {"antmaze_sail": sail, "mismatch_targets": list(checks.values())}
+
+
+TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
+    "antmaze": antmaze, "mismatch": mismatch, "threads": threads, "headline": headline}
+
+
+def render() -> dict[Path, str]:
+    """Every file the generator writes, with its text."""
+    made = {name: build() for name, build in TABLES.items()}
+    files = {}
+    for name, (markdown, data) in made.items():
+        files[OUT / f"{name}.md"] = markdown
+        files[OUT / f"{name}.json"] = json.dumps(data, indent=2) + "\n"
+    for page in PAGES:
+        text = page.read_text()
+        unknown = [m.group(2) for m in EMBEDDED.finditer(text) if m.group(2) not in made]
+        if unknown:
+            raise SystemExit(f"{page}: no table named {unknown[0]!r} (tables: {', '.join(made)})")
+        new = EMBEDDED.sub(lambda m: m.group(1) + made[m.group(2)][0] + m.group(4), text)
+        if new != text:
+            files[page] = new
+    return files
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 if anything is stale")
+    args = parser.parse_args()
+    files = render()
+    stale = [p for p, text in files.items() if not p.is_file() or p.read_text() != text]
+    if args.check:
+        for path in stale:
+            print(f"stale: {path.relative_to(ROOT)}", file=sys.stderr)
+        return 1 if stale else 0
+    OUT.mkdir(parents=True, exist_ok=True)
+    for path in stale:
+        path.write_text(files[path])
+        print(f"wrote {path.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
