@@ -200,6 +200,27 @@ def test_expert_training_checkpoints_and_resumes(tmp_path, capsys):
     assert model.num_timesteps == 300 and model.replay_buffer.size() == 300
 
 
+def test_expert_train_resumes_by_folder_with_its_own_settings(cli, tmp_path):
+    """`xmorph expert train --resume DIR` is spelled as `xmorph train --resume RUN`: the folder alone says what to
+    continue (body, algorithm, seed, --set); --steps extends it; other settings beside --resume are refused."""
+    import json
+
+    out = tmp_path / "expert"
+    code, _, err = cli("expert", "train", "--morphology", "swimmer", "--steps", "120", "--out", str(out),
+                       "--checkpoint-every", "60", "--set", "learning_starts=50", "--set", "batch_size=32",
+                       "--set", "buffer_size=1000")
+    assert code == 0, err
+    code, _, err = cli("expert", "train", "--resume", str(out), "--morphology", "swimmer")
+    assert code == 2 and "drop --morphology" in err
+    code, out_text, err = cli("expert", "train", "--resume", str(out), "--steps", "180")
+    assert code == 0, err
+    assert "at 120 of 180 steps" in out_text
+    info = json.loads((out / "expert.json").read_text())
+    assert info["steps"] == 180 and info["algorithm_kwargs"]["batch_size"] == 32
+    code, _, err = cli("expert", "train", "--resume", str(tmp_path / "nothing"))
+    assert code == 2 and "no expert run to resume" in err
+
+
 def test_expert_training_continues_a_finished_expert(tmp_path):
     """`init_from` loads a finished expert (no replay buffer beside it) and trains it on to `steps` in all: SAC
     collects its `learning_starts` steps afresh before updating; other settings or no more steps are refused."""

@@ -334,7 +334,7 @@ def test_a_finished_adversarial_cell_asked_for_again_is_its_result(method, tmp_p
 
 
 def test_average_compare_pairs_the_evaluations_of_one_run_and_checks_it_repeated():
-    from benchmarks.average_compare import compare
+    from benchmarks.probes.average_compare import compare
 
     last = {"learning_curves": {"a-sail-s0": [[0, 5.0], [10, 1.0], [20, 3.0]]}}
     averaged = {"learning_curves": {"a-sail-s0": [[0, 5.0], [10, 2.0], [20, 2.5]]},

@@ -24,7 +24,7 @@ from xmorph.demos import collect_demonstrations, save_minari
 from xmorph.errors import XmorphError
 from xmorph.evaluate import evaluate_policy, plot_trajectories
 from xmorph.experts import make_expert
-from xmorph.experts.trained import evaluate_expert, expert_info, load_expert_policy, train_expert
+from xmorph.experts.trained import evaluate_expert, expert_info, load_expert_policy, resume_settings, train_expert
 from xmorph.maze import get_maze, load_maze_dir
 from xmorph.methods import METHODS, check_fields, for_method, method_class
 from xmorph.morphology import get_morphology, load_morphology_dir
@@ -134,15 +134,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("expert", help="an expert for a body's standard Gymnasium task (Stable-Baselines3)")
     s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     t = s.add_parser("train", help="train it and write expert.zip and expert.json (its measured return)")
-    t.add_argument("--morphology", required=True, help="the body, whose morphology names its task (e.g. ant)")
+    t.add_argument("--morphology", default=None,
+                   help="the body, whose morphology names its task (e.g. ant); not with --resume")
     t.add_argument("--algo", choices=["sac", "ppo"], default="sac")
-    t.add_argument("--steps", type=int, default=1_000_000)
+    t.add_argument("--steps", type=int, default=None, help="env steps in all (default: 1M; with --resume, the run's)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--out", default=None, help="folder (default: experts/<morphology>)")
     t.add_argument("--threads", type=int, default=None)
     t.add_argument("--checkpoint-every", type=int, default=50_000, metavar="STEPS",
                    help="write a checkpoint to <out>/training/ this often (default 50000; 0: never)")
-    t.add_argument("--resume", action="store_true", help="continue the run checkpointed in <out>/training/")
+    t.add_argument("--resume", metavar="DIR", default=None,
+                   help="continue the expert run killed in DIR (its --out), with its own settings; --steps may "
+                        "extend it")
     t.add_argument("--normalize-observations", action="store_true",
                    help="train on observations normalised by running statistics (SB3 VecNormalize), saved "
                         "beside expert.zip and applied whenever the expert acts")
@@ -445,13 +448,27 @@ def cmd_suite(args: argparse.Namespace) -> int:
 
 
 def cmd_expert(args: argparse.Namespace) -> int:
-    xmorph.get_morphology(args.morphology)
-    info = train_expert(args.morphology, args.algo, args.steps, args.seed, args.out, threads=args.threads,
-                        checkpoint_every=args.checkpoint_every, resume=args.resume,
-                        normalize_observations=args.normalize_observations, init_from=args.init_from,
-                        **parse_overrides(args.set))
+    if args.resume:
+        if args.morphology or args.out or args.init_from or args.set:
+            raise XmorphError("--resume DIR continues the run in DIR with its own settings: drop --morphology, "
+                              "--out, --init-from and --set (only --steps, to extend it)")
+        saved = resume_settings(args.resume)
+        info = train_expert(saved["body"], saved["algorithm"], args.steps or saved["steps"], saved["seed"],
+                            args.resume, threads=args.threads, checkpoint_every=args.checkpoint_every,
+                            resume=True, normalize_observations=saved["normalize_observations"],
+                            init_from=saved.get("init_from"), **saved["algorithm_kwargs"])
+        out = Path(args.resume)
+    else:
+        if not args.morphology:
+            raise XmorphError("xmorph expert train needs --morphology BODY (or --resume DIR)")
+        xmorph.get_morphology(args.morphology)
+        out = Path(args.out or Path("experts") / args.morphology)
+        info = train_expert(args.morphology, args.algo, args.steps or 1_000_000, args.seed, out,
+                            threads=args.threads, checkpoint_every=args.checkpoint_every,
+                            normalize_observations=args.normalize_observations, init_from=args.init_from,
+                            **parse_overrides(args.set))
     print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
-    print(f"wrote {args.out or Path('experts') / args.morphology}/expert.zip and expert.json")
+    print(f"wrote {out}/expert.zip and expert.json")
     return 0
 
 

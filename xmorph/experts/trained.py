@@ -87,7 +87,8 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
         print(f"resuming {training} at {model.num_timesteps} of {steps} steps")
     else:
         if (training / "model.zip").is_file():
-            raise XmorphError(f"{training} holds a half-trained expert: pass --resume, or pick another --out")
+            raise XmorphError(f"{training} holds a half-trained expert: continue it with `xmorph expert train "
+                              f"--resume {out}`, or pick another --out")
         if init_from:
             model, elapsed = _continue_expert(Path(init_from), cls, env, settings)
         else:
@@ -117,6 +118,16 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
     env.close()
     return info
+
+
+def resume_settings(out: str | Path) -> dict[str, Any]:
+    """The settings of the expert run checkpointed in `out`/training/ (to resume it with `train_expert`)."""
+    state = Path(out) / "training" / "state.json"
+    if not (Path(out) / "training" / "model.zip").is_file() or not state.is_file():
+        raise XmorphError(f"{out} holds no expert run to resume (no training/model.zip and state.json)")
+    saved = json.loads(state.read_text())
+    saved.setdefault("normalize_observations", False)  # checkpoints from before the option
+    return saved
 
 
 def _continue_expert(path: Path, cls, env, settings: dict[str, Any]):

@@ -1,7 +1,7 @@
 """How hard policies push against the action box on a body, and whether pushing harder would pay (nothing is
 trained).
 
-    python -m benchmarks.action_saturation --body heavy_swimmer \
+    python -m benchmarks.probes.action_saturation --body heavy_swimmer \
         --policy sail_init=runs/suite-mismatch-swimmer-s11/cells/heavy_swimmer-sail-s0/checkpoints/pretrained.pt \
         --policy gail=runs/suite-mismatch-swimmer-s9/cells/heavy_swimmer-gail-s0 \
         --policy expert=experts/swimmer/expert.zip --gains 1 1.3 2.5 10 --name action_saturation_heavy_swimmer

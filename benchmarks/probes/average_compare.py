@@ -1,6 +1,6 @@
 """The deployed average of a run's policies (`ppo.average_decay`) against its last policy, from committed results.
 
-    python -m benchmarks.average_compare --last mismatch_ant_sail_s11_3seeds \\
+    python -m benchmarks.probes.average_compare --last mismatch_ant_sail_s11_3seeds \\
         --averaged mismatch_ant_sail_avg09_s14 --name average_compare_ant_sail
 
 Averaging does not change what is trained: a cell of the `--averaged` result trains exactly the cell of the same

@@ -1,7 +1,7 @@
 """How far ahead the ant's subgoals lie, and how close a subgoal may get before the ant aims through it: the
 prior (the shipped controller following f's subgoals, no RL, i.e. SAIL's init) in the U-maze for each pair.
 
-    python -m benchmarks.antmaze_subgoals --seeds 0 1 --pairs 0.35:0.3 0.5:0 [--episodes 100] [--name NAME]
+    python -m benchmarks.probes.antmaze_subgoals --seeds 0 1 --pairs 0.35:0.3 0.5:0 [--episodes 100] [--name NAME]
         [--controller PATH] [--set FIELD=VALUE ...]
 
 `final_approach_cells` (optional third field) makes the goal itself the subgoal within that distance of it.

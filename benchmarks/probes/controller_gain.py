@@ -1,7 +1,7 @@
 """A controller's falls and speed along paths at a gain on its actions, against a limit (clip) on them: why the
 ant's controller ships at gain 0.7.
 
-    python -m benchmarks.controller_gain [--controller PATH] [--walks 50]
+    python -m benchmarks.probes.controller_gain [--controller PATH] [--walks 50]
 
 For the open arena and the medium maze, `xmorph.controller.path_following` (600-step walks along random
 paths, the subgoal 0.45 cells ahead) of the controller at gains 1, 0.85, 0.7 and of the gain-1 controller with

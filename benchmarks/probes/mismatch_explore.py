@@ -2,7 +2,7 @@
 the prior N(g(s, f(s)), sigma^2), before any RL) for each `SAILConfig.explore` mode, beside the expert's own
 policy run on the body unchanged.
 
-    python -m benchmarks.mismatch_explore --demos runs/suite-mismatch-swimmer-s4/demos/xmorph/swimmer-expert-v0 \\
+    python -m benchmarks.probes.mismatch_explore --demos runs/suite-mismatch-swimmer-s4/demos/xmorph/swimmer-expert-v0 \\
         --expert swimmer --imitators heavy_swimmer light_swimmer disabled_swimmer [--episodes 20] [--seeds 0 1] \
         [--set explore_steps=50000 ...]
 
