@@ -97,3 +97,44 @@ def test_killed_ten_times_and_resumed_ends_as_one_never_interrupted(tmp_path):
         assert torch.equal(value, b["actor_critic"][key]), key
     for path in (killed / "checkpoints").glob("*.pt"):
         torch.load(path, weights_only=False)  # every checkpoint left is whole
+
+
+def test_a_train_killed_while_it_adapts_a_controller_resumes_it(tmp_path):
+    """`xmorph train` for a variant with no controller of its own adapts its base's first; killed with SIGKILL in
+    the middle of that, `xmorph train --resume RUN` resumes the adaptation and ends with the controller an
+    uninterrupted run adapts, weight for weight."""
+    bodies = tmp_path / "bodies"
+    bodies.mkdir()
+    (bodies / "t_kill_ant.yaml").write_text("name: t_kill_ant\nbase: ant\nmodify: {density: 1.5}\n")
+
+    def command(runs: Path) -> list[str]:
+        if (runs / "r" / "config.yaml").is_file():
+            return [sys.executable, "-m", "xmorph.cli", "train", "--resume", str(runs / "r")]
+        return [sys.executable, "-m", "xmorph.cli", "--morphology-dir", str(bodies), "train", "--expert", "point",
+                "--imitator", "t_kill_ant", "--iterations", "0", "--num-demos", "2", "--runs-dir", str(runs),
+                "--name", "r", "--set", f"controller_adapt_steps={3 * 4096}", "--set", "explore_steps=300",
+                "--set", "eval_episodes=1"]
+
+    env = {**os.environ, "XMORPH_MORPHOLOGY_PATH": str(bodies)}  # the resumed run finds the body by name too
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    done = subprocess.run(command(whole), capture_output=True, text=True, env=env, timeout=900)
+    assert done.returncode == 0, done.stderr[-2000:]
+    controller = killed / "controller-t_kill_ant-s0"
+    proc = subprocess.Popen(command(killed), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    deadline = time.monotonic() + 600
+    while _lines(controller) < 1 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the adaptation finished before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (killed / "r" / "checkpoints" / "pretrained.pt").is_file()
+    resumed = subprocess.run(command(killed), capture_output=True, text=True, env=env, timeout=900)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert "resuming, adapting the ant controller" in resumed.stdout + resumed.stderr
+    steps = [json.loads(line)["step"] for line in (controller / "metrics.jsonl").read_text().splitlines()]
+    assert steps == [1, 2, 3]
+    ours, theirs = (torch.load(d / "controller-t_kill_ant-s0" / "checkpoints" / "latest.pt", weights_only=False)
+                    for d in (killed, whole))
+    for key, value in theirs["policy"]["state_dict"].items():
+        assert torch.equal(value, ours["policy"]["state_dict"][key]), key
+    assert (killed / "r" / "checkpoints" / "pretrained.pt").is_file()

@@ -347,6 +347,8 @@ class GoalController(OnPolicyAlgorithm):
         self.ac = ActorCritic(obs_dim, self.env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
                               init_log_std=cfg.init_log_std, goal_input="relative")
         self.inputs = lambda obs: relative_goal_obs(obs, cell)
+        if cfg.init_from:  # the gain is no weight: a resumed run gets it here, not from its checkpoint
+            self.ac.policy.with_gain(_action_gain(cfg.init_from))
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 
@@ -406,14 +408,19 @@ def evaluation(policy: GaussianMLPPolicy, cfg: ControllerConfig) -> dict[str, fl
 
 
 def _warm_start(ac: ActorCritic, path: str | Path) -> None:
-    """Weights of an earlier controller: the whole actor-critic from a run checkpoint, else only the policy."""
+    """Weights of an earlier controller: the whole actor-critic from a run checkpoint, else only the policy (its
+    action gain is set by `_setup`, from `_action_gain`)."""
     state = torch.load(path, map_location="cpu", weights_only=False)
     if isinstance(state, dict) and "actor_critic" in state:
         ac.load_state_dict(state["actor_critic"])
     else:
-        shipped = load_policy_module(path)
-        ac.policy.load_state_dict(shipped.state_dict())
-        ac.policy.with_gain(getattr(shipped, "action_gain", 1.0))
+        ac.policy.load_state_dict(load_policy_module(path).state_dict())
+
+
+def _action_gain(path: str | Path) -> float:
+    """The action gain of the controller in `path` (a shipped policy file or a run checkpoint), which the
+    fine-tuned one keeps acting at."""
+    return float(load_policy_module(path).kwargs.get("action_gain", 1.0))
 
 
 def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, info: dict[str, Any]) -> Path:
