@@ -160,6 +160,32 @@ def mismatch() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"sources": MISMATCH_SOURCES, "rows": rows, "targets": checks}
 
 
+# ---- a new body in half an hour ---------------------------------------------------------------------------------
+def variants() -> tuple[str, dict]:
+    """Variants of the ant with no controller of their own, end to end (`benchmarks.variant_body`): the ant's
+    controller adapted to the body, then SAIL's default main job in the U-maze; success over 100 episodes."""
+    rows = []
+    for r in _glob("variant_*_seed*"):
+        total = r["adaptation_minutes"] + r["sail_minutes"]
+        rows.append({"imitator": r["imitator"], "seed": r["config"]["seed"], "maze": r["config"]["maze"],
+                     "controller": r["controller_source"].replace(str(ROOT) + "/", ""),
+                     "adaptation_env_steps": r["adaptation_env_steps"], "adaptation_minutes": r["adaptation_minutes"],
+                     "sail_env_steps": r["sail_env_steps"], "sail_minutes": r["sail_minutes"],
+                     "training_minutes": total, "wall_minutes": r["wall_minutes_this_invocation"],
+                     "init_success": r["init"]["success_rate"], "final_success": r["final"]["success_rate"],
+                     "final_flip_rate": r["final"]["flip_rate"], "commit": r["commit"][:7],
+                     "load_average_1min": r["machine"]["load_average_1min"]})
+    lines = ["| body | maze | controller | adaptation: steps, min | SAIL: steps, min | training min (wall) | success: "
+             "init -> final | flips | commit |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        wall = f" ({r['wall_minutes']:.0f})" if r["wall_minutes"] else ""
+        lines.append(f"| {r['imitator']} | {r['maze']} | {r['controller']} | {r['adaptation_env_steps']:,}, "
+                     f"{r['adaptation_minutes']:.1f} | {r['sail_env_steps']:,}, {r['sail_minutes']:.1f} | "
+                     f"{r['training_minutes']:.1f}{wall} | {r['init_success']:.2f} -> {r['final_success']:.2f} | "
+                     f"{r['final_flip_rate']:.2f} | {r['commit']} |")
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
 # ---- torch threads ----------------------------------------------------------------------------------------------
 def threads() -> tuple[str, dict]:
     """Seconds per SAIL iteration of the main job at 1 and 2 torch threads, alone and beside a busy process."""
@@ -204,7 +230,7 @@ def headline() -> tuple[str, dict]:
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
-    "antmaze": antmaze, "mismatch": mismatch, "threads": threads, "headline": headline}
+    "antmaze": antmaze, "mismatch": mismatch, "variants": variants, "threads": threads, "headline": headline}
 
 
 def render() -> dict[Path, str]:
