@@ -221,6 +221,22 @@ def test_expert_train_resumes_by_folder_with_its_own_settings(cli, tmp_path):
     assert code == 2 and "no expert run to resume" in err
 
 
+def test_expert_policy_activation_is_named_in_yaml(cli, tmp_path):
+    """`--set policy_kwargs={activation_fn: relu}` (RL Zoo's MuJoCo settings) builds SB3's policy with nn.ReLU; an
+    unknown name is a one-line error."""
+    from stable_baselines3 import PPO
+
+    out = tmp_path / "expert"
+    code, _, err = cli("expert", "train", "--morphology", "hopper", "--algo", "ppo", "--steps", "64", "--out",
+                       str(out), "--set", "n_steps=64", "--set", "batch_size=32",
+                       "--set", "policy_kwargs={activation_fn: relu, net_arch: [16]}")
+    assert code == 0, err
+    assert PPO.load(out / "expert.zip", device="cpu").policy.activation_fn.__name__ == "ReLU"
+    code, _, err = cli("expert", "train", "--morphology", "hopper", "--algo", "ppo", "--steps", "64", "--out",
+                       str(tmp_path / "x"), "--set", "policy_kwargs={activation_fn: swish}")
+    assert code == 2 and "activation_fn 'swish'" in err
+
+
 def test_expert_training_continues_a_finished_expert(tmp_path):
     """`init_from` loads a finished expert (no replay buffer beside it) and trains it on to `steps` in all: SAC
     collects its `learning_starts` steps afresh before updating; other settings or no more steps are refused."""

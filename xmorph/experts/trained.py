@@ -92,7 +92,7 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
         if init_from:
             model, elapsed = _continue_expert(Path(init_from), cls, env, settings)
         else:
-            model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **algorithm_kwargs)
+            model = cls("MlpPolicy", env, seed=seed, verbose=0, device="cpu", **_sb3_kwargs(algorithm_kwargs))
             elapsed = 0.0
     start = time.perf_counter()
     checkpoint = _checkpoint(training, settings, checkpoint_every, lambda: elapsed + time.perf_counter() - start)
@@ -118,6 +118,21 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")
     env.close()
     return info
+
+
+ACTIVATIONS = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh, "elu": torch.nn.ELU}
+"""`policy_kwargs.activation_fn` by name, as a YAML value (``--set policy_kwargs={activation_fn: relu}``) gives it."""
+
+
+def _sb3_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The SB3 keywords of `kwargs`, an activation named by a string replaced by its torch class."""
+    policy = dict(kwargs.get("policy_kwargs") or {})
+    name = policy.get("activation_fn")
+    if isinstance(name, str):
+        if name not in ACTIVATIONS:
+            raise XmorphError(f"policy_kwargs.activation_fn {name!r}: one of {', '.join(ACTIVATIONS)}")
+        policy["activation_fn"] = ACTIVATIONS[name]
+    return {**kwargs, **({"policy_kwargs": policy} if policy else {})}
 
 
 def resume_settings(out: str | Path) -> dict[str, Any]:
