@@ -2,7 +2,7 @@
 trained).
 
     python -m benchmarks.probes.action_saturation --body heavy_swimmer \
-        --policy sail_init=runs/suite-mismatch-swimmer-s11/cells/heavy_swimmer-sail-s0/checkpoints/pretrained.pt \
+        --policy sail_init=runs/suite-mismatch-swimmer/cells/heavy_swimmer-sail-s0/checkpoints/pretrained.pt \
         --policy gail=runs/suite-mismatch-swimmer-s9/cells/heavy_swimmer-gail-s0 \
         --policy expert=experts/swimmer/expert.zip --gains 1 1.3 2.5 10 --name action_saturation_heavy_swimmer
 

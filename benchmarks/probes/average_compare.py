@@ -1,7 +1,7 @@
 """The deployed average of a run's policies (`ppo.average_decay`) against its last policy, from committed results.
 
-    python -m benchmarks.probes.average_compare --last mismatch_ant_sail_s11_3seeds \\
-        --averaged mismatch_ant_sail_avg09_s14 --name average_compare_ant_sail
+    python -m benchmarks.probes.average_compare --last SUMMARY_OF_THE_LAST_POLICIES \\
+        --averaged SUMMARY_OF_THE_AVERAGED --name average_compare_ant_sail
 
 Averaging does not change what is trained: a cell of the `--averaged` result trains exactly the cell of the same
 name in `--last` (same seed and settings otherwise, each iteration's randomness from the seed alone), so the

@@ -1,7 +1,7 @@
 """What a finished SAIL cell's Wasserstein critic looks at, from its final checkpoint.
 
-    python -m benchmarks.probes.critic_probe --suite runs/suite-mismatch-ant-s10 --imitator heavy_ant \
-        --demos runs/suite-mismatch-ant-s10/demos/xmorph/ant-expert-v0 --expert ant --methods sail \
+    python -m benchmarks.probes.critic_probe --suite runs/suite-mismatch-ant --imitator heavy_ant \
+        --demos runs/suite-mismatch-ant/demos/xmorph/ant-expert-v0 --expert ant --methods sail \
         --split 27 --name critic_probe_heavy_ant_contact_forces
 
 For each listed method's final policy in the same suite (`--methods`), `--episodes` seeded episodes on the

@@ -2,8 +2,8 @@
 policy's mean (what the suite scores) and with Gaussian noise on its actions (what PPO trains on: the policy's
 samples, whose std for SAIL stays at the prior's sigma).
 
-    python -m benchmarks.probes.failure_modes --suite runs/suite-ant-s14-avg --policy last --noise 0 0.1 0.3 \\
-        --name failure_modes_ant_sail_s11
+    python -m benchmarks.probes.failure_modes --suite runs/suite-ant-avg --policy last --noise 0 0.1 0.3 \\
+        --name failure_modes_ant_sail
 
 For each cell folder of the suite (`--cells` picks some) this loads its latest checkpoint: `--policy deployed`
 is what the cell was scored by (the checkpoint's policy entry), `--policy last` the last trained policy (the

@@ -1,7 +1,7 @@
 """How each cell of a suite trained, from its metrics.jsonl: the spread of PPO's step size and of the learned
 reward's scale over the iterations, so that a final score can be read against how stable its run was.
 
-    python -m benchmarks.probes.suite_diagnostics --suite runs/suite-mismatch-ant-s10b --name mismatch_ant_diagnostics
+    python -m benchmarks.probes.suite_diagnostics --suite runs/suite-mismatch-ant --name mismatch_ant_diagnostics
 
 Per cell and metric (approx_kl, clip_frac, wasserstein for SAIL, disc_loss for GAIL/AIRL, reward_mean), the
 median, 90th percentile and maximum over the policy-updating iterations. Nothing is trained or evaluated here.
