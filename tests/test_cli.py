@@ -70,12 +70,14 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
     assert code == 0, err
     assert "no controller is shipped with 't_bare_ant'" in out
     assert ("adapting the ant controller to it (4096 env steps)" in out) == adapt
+    assert ("the ant controller walking t_bare_ant at each gain (0.70: falls" in out) == adapt
     assert ("training one (512 env steps)" in out) == (not adapt)
     ctl = tmp_path / "controller-t_bare_ant-s0" / "checkpoints" / "latest.pt"
     assert ctl.is_file() and f"using the t_bare_ant controller {ctl}" in out
     config = yaml.safe_load((tmp_path / "controller-t_bare_ant-s0" / "config.yaml").read_text())
     assert config["morphology"] == "t_bare_ant"
     assert config["init_from"] == (str(shipped_controller("ant")) if adapt else None)
+    assert (config["action_gain"] in (0.7, 0.525, 0.35, 0.245)) == adapt  # the gain calibrated on the body
     assert (tmp_path / "r" / "checkpoints" / "pretrained.pt").is_file()
 
 

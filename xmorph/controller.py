@@ -259,6 +259,8 @@ class ControllerConfig(OnPolicyConfig):
     """The policy's initial log-std."""
     init_from: str | None = None
     """A controller run's checkpoint (or a saved controller.pt) to start from instead of learning to walk again."""
+    action_gain: float | None = None
+    """The gain on the policy's actions (None: `init_from`'s own gain, else 1)."""
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
     eval_every: int = 20
     eval_episodes: int = 30
@@ -347,8 +349,11 @@ class GoalController(OnPolicyAlgorithm):
         self.ac = ActorCritic(obs_dim, self.env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
                               init_log_std=cfg.init_log_std, goal_input="relative")
         self.inputs = lambda obs: relative_goal_obs(obs, cell)
-        if cfg.init_from:  # the gain is no weight: a resumed run gets it here, not from its checkpoint
-            self.ac.policy.with_gain(_action_gain(cfg.init_from))
+        # the gain is no weight: a resumed run gets it here, not from its checkpoint
+        gain = cfg.action_gain if cfg.action_gain is not None else _action_gain(cfg.init_from) if cfg.init_from \
+            else None
+        if gain is not None:
+            self.ac.policy.with_gain(gain)
         self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 
@@ -391,6 +396,30 @@ def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None 
     settings = {**made.get("config", {}), "morphology": morphology, "init_from": str(shipped), "seed": seed,
                 "torch_threads": torch_threads}
     return ControllerConfig.from_dict(settings, strict=False)  # a field since gone from the record is dropped
+
+
+GAIN_FACTORS = (1.0, 0.75, 0.5, 0.35)
+"""The gains `calibrate_gain` tries, as fractions of the starting controller's own."""
+
+
+def calibrate_gain(cfg: ControllerConfig, walks: int = 10, max_fall_rate: float = 0.1,
+                   factors: tuple[float, ...] = GAIN_FACTORS) -> tuple[float, list[dict[str, float]]]:
+    """The action gain a variant's controller starts its fine-tuning at: `cfg.init_from`'s controller walks
+    `walks` random paths on `cfg.morphology` at each fraction of its own gain, and the fastest gain that falls
+    in at most `max_fall_rate` of the walks wins (else the one that falls least). A body with stronger actuators
+    or lighter limbs than the base (heavy_ant's gear x2) flips at the base's gain and walks at a lower one, which
+    fine-tuning alone does not find. Returns the gain and each gain's measurement."""
+    policy = load_policy_module(cfg.init_from)
+    base = float(policy.kwargs.get("action_gain", 1.0))
+    measured = []
+    for factor in factors:
+        walked = path_following(policy.with_gain(base * factor), cfg, episodes=walks)
+        measured.append({"gain": base * factor, "fall_rate": walked["fall_rate"],
+                         "cells_per_100_steps": 100 * walked["cells_per_step"]})
+    safe = [m for m in measured if m["fall_rate"] <= max_fall_rate]
+    best = max(safe, key=lambda m: m["cells_per_100_steps"]) if safe else \
+        min(measured, key=lambda m: (m["fall_rate"], -m["cells_per_100_steps"]))
+    return best["gain"], measured
 
 
 def _maze_shapes(morphology: str) -> tuple[tuple[int, ...], tuple[int, ...]]:

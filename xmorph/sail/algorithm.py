@@ -30,7 +30,8 @@ from tqdm.auto import tqdm
 
 from xmorph.baselines.bc import BCConfig, behavioural_cloning
 from xmorph.config import ConfigError, load_preset, merge
-from xmorph.controller import ControllerConfig, GoalController, adaptation_config, shipped_controller
+from xmorph.controller import (ControllerConfig, GoalController, adaptation_config, calibrate_gain,
+                               shipped_controller)
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.morphology import get_morphology
@@ -292,6 +293,13 @@ class SAIL(OnPolicyAlgorithm):
         adapt = adaptation_config(cfg.imitator, cfg.seed, cfg.torch_threads) if cfg.controller_adapt_steps else None
         if adapt is not None:
             how, steps = f"adapting the {get_morphology(cfg.imitator).base} controller to it", cfg.controller_adapt_steps
+            if not resume:  # a resumed adaptation keeps the gain its config recorded
+                gain, measured = calibrate_gain(adapt)
+                adapt = adapt.replace(action_gain=gain)
+                shown = ", ".join(f"{m['gain']:.2f}: falls {m['fall_rate']:.0%}, {m['cells_per_100_steps']:.2f} "
+                                  "cells/100 steps" for m in measured)
+                tqdm.write(f"the {get_morphology(cfg.imitator).base} controller walking {cfg.imitator} at each "
+                           f"gain ({shown}): fine-tuning at {gain:.2f}")
         else:
             adapt, how, steps = (ControllerConfig(morphology=cfg.imitator, seed=cfg.seed,
                                                   torch_threads=cfg.torch_threads), "training one", cfg.controller_steps)
