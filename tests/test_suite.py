@@ -358,12 +358,15 @@ def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
     """A Ray head (no CPUs of its own) and one worker node, started as separate processes with `ray start` as on
     a cluster, sharing an authentication token; a two-cell grid driven through --address by a third process
     runs its cells on the worker and writes their results to the shared run folder."""
+    import contextlib
     import os
     import secrets
     import shutil
+    import signal
     import socket
     import subprocess
     import sys
+    import time
 
     token = tmp_path / "ray_token"  # Ray's token authentication: every node and the driver read the same token
     token.write_text(secrets.token_hex(32))
@@ -375,11 +378,23 @@ def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
     address = f"127.0.0.1:{port}"
     common = ["--disable-usage-stats", "--include-dashboard=false"]
     env = {**os.environ, "RAY_worker_niceness": "0", "RAY_AUTH_TOKEN_PATH": str(token)}
+    # `ray start --block` keeps each node's processes in the foreground, so that stopping them here touches no
+    # other Ray instance on the machine (`ray stop` would stop every one)
+    nodes = []
     try:
-        subprocess.run([ray, "start", "--head", f"--port={port}", "--num-cpus=0", "--node-ip-address=127.0.0.1",
-                        *common], check=True, capture_output=True, env=env, timeout=120)
-        subprocess.run([ray, "start", f"--address={address}", "--num-cpus=1", "--node-ip-address=127.0.0.1",
-                        "--disable-usage-stats"], check=True, capture_output=True, env=env, timeout=120)
+        nodes.append(subprocess.Popen([ray, "start", "--head", f"--port={port}", "--num-cpus=0", "--block",
+                                       "--node-ip-address=127.0.0.1", *common], env=env, start_new_session=True,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:  # the head's GCS is listening
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            assert nodes[0].poll() is None, "the Ray head exited"
+            time.sleep(0.5)
+        nodes.append(subprocess.Popen([ray, "start", f"--address={address}", "--num-cpus=1", "--block",
+                                       "--node-ip-address=127.0.0.1", "--disable-usage-stats"], env=env,
+                                      start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         sweep = tmp_path / "lr.yaml"
         sweep.write_text(yaml.safe_dump({"methods": ["bc"], "expert": "point", "imitators": ["point"],
                                          "num_demos": 2, "set": {"updates": 20, "hidden": [16]},
@@ -396,4 +411,12 @@ def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
         for r in results:
             assert (tmp_path / "out" / "cells" / r["name"] / "result.json").is_file()
     finally:
-        subprocess.run([ray, "stop", "--force"], capture_output=True, env=env, timeout=120)
+        for node in reversed(nodes):  # SIGINT: `ray start --block` stops the processes it started
+            node.send_signal(signal.SIGINT)
+        for node in reversed(nodes):
+            try:
+                node.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                pass
+            with contextlib.suppress(ProcessLookupError):  # whatever is left of the node
+                os.killpg(node.pid, signal.SIGKILL)
