@@ -28,25 +28,68 @@ def test_two_cell_mismatch_suite_on_local_ray_and_resume(cli, tmp_path):
     rows = {r["method"]: r for r in table["rows"]}
     assert set(rows) == {"sail", "bc"} and table["steps_per_cell"] == 512
     assert table["machine"]["cpus"] and table["commit"] and table["groups"][0]["methods"] == ["sail", "bc"]
-    assert {c["name"] for c in table["cells"]} == {"light_swimmer-sail-s0", "light_swimmer-bc-s0"}
-    sail_config = (tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "config.yaml").read_text()
+    assert {c["name"] for c in table["cells"]} == {"light_swimmer-sail-d2-s0", "light_swimmer-bc-d2-s0"}
+    sail_config = (tmp_path / "suite" / "cells" / "light_swimmer-sail-d2-s0" / "config.yaml").read_text()
     assert "target_kl: 0.05" in sail_config and "kl_coef: 0.1" in sail_config  # a mismatch body's lambda
     assert all(np.isfinite(r["mean_return"]) and r["paper_sail_percent_of_expert"] == pytest.approx(102.9, abs=0.1)
                for r in rows.values())
     as_is = json.loads((tmp_path / "suite" / "expert_as_is" / "light_swimmer.json").read_text())["mean_return"]
     assert all(r["expert_as_is_return"] == as_is for r in rows.values()) and np.isfinite(as_is)
     assert "expert as is" in (tmp_path / "suite" / "mismatch.md").read_text()
-    lengths = {name: json.loads((tmp_path / "suite" / "cells" / f"light_swimmer-{name}-s0" / "result.json")
+    lengths = {name: json.loads((tmp_path / "suite" / "cells" / f"light_swimmer-{name}-d2-s0" / "result.json")
                                 .read_text())["evaluation"]["mean_length"] for name in rows}
     assert all(rows[name]["mean_episode_length"] == lengths[name] > 0 for name in rows)
     # a swimmer's episodes run to the time limit, and it has no upright part to flip
     assert all(r["ended_early_percent"] == 0.0 and r["flipped_percent"] is None for r in rows.values())
-    done = tmp_path / "suite" / "cells" / "light_swimmer-sail-s0" / "result.json"
+    done = tmp_path / "suite" / "cells" / "light_swimmer-sail-d2-s0" / "result.json"
     stamp = done.stat().st_mtime_ns
     code, _, err = cli(*argv)
     assert code == 0, err
     assert done.stat().st_mtime_ns == stamp  # finished cells are kept, not rerun
     assert (tmp_path / "suite" / "mismatch.md").read_text().count("light_swimmer") == 2
+
+
+def test_a_tiny_standard_suite_end_to_end(cli, tmp_path):
+    """The standard benchmark (`xmorph suite standard`) at a tiny budget: the swimmer imitating its own expert
+    with SAIL and BC from 2 and 3 demonstrations (one dataset per count), SAIL's init scored beside its final
+    policy, the paper's figure beside each row."""
+    code, _, err = cli("expert", "train", "--morphology", "swimmer", "--algo", "ppo", "--steps", "256",
+                       "--out", str(tmp_path / "experts" / "swimmer"))
+    assert code == 0, err
+    spec = tmp_path / "standard.yaml"
+    spec.write_text(yaml.safe_dump({"demos": "expert", "methods": ["sail", "bc"], "score_init": True,
+                                    "seeds": [0], "steps": 512, "steps_per_iteration": 256, "eval_episodes": 1,
+                                    "groups": [{"imitators": ["swimmer"], "num_demos": 2},
+                                               {"imitators": ["swimmer"], "num_demos": 3}]}))
+    code, out, err = cli("suite", str(spec), "--out", str(tmp_path / "suite"), "--experts-dir",
+                         str(tmp_path / "experts"), "--num-cpus", "1",
+                         "--set", "explore_steps=256", "--set", "inverse_pretrain_updates=10",
+                         "--set", "pretrain_updates=10", "--set", "predictor_epochs=2", "--set", "updates=20",
+                         "--set", "hidden=[16]", "--set", "eval_every=100", "--set", "eval_episodes=1")
+    assert code == 0, err
+    summary = json.loads((tmp_path / "suite" / "standard.json").read_text())
+    rows = {(r["num_demos"], r["method"]): r for r in summary["rows"]}
+    assert set(rows) == {(n, m) for n in (2, 3) for m in ("sail", "sail_init", "bc")}
+    assert {c["name"] for c in summary["cells"]} == {f"swimmer-{m}-d{n}-s0" for n in (2, 3) for m in ("sail", "bc")}
+    assert all(np.isfinite(r["mean_return"]) and r["paper_return"] is None for r in rows.values())  # 2, 3: no figure
+    sail = next(c for c in summary["cells"] if c["name"] == "swimmer-sail-d2-s0")
+    assert sail["init_evaluation"]["mean_return"] == rows[(2, "sail_init")]["mean_return"]
+    assert (tmp_path / "suite" / "demos" / "xmorph" / "swimmer-expert-3-v0").is_dir()
+    assert "| swimmer | 2 | sail_init |" in out
+
+
+def test_the_standard_table_puts_the_papers_figure_beside_each_row():
+    from xmorph.suite import standard_table
+
+    cell = lambda method, ret, init=None: {"method": method, "variant": "", "config": {  # noqa: E731
+        "imitator": "hopper", "expert": "hopper", "demos": "/x/xmorph/hopper-expert-10-v0"},
+        "evaluation": {"mean_return": ret}, **({"init_evaluation": {"mean_return": init}} if init else {})}
+    _, table = standard_table([cell("sail", 3000.0, 2000.0), cell("sail", 3200.0, 2200.0), cell("bc", 1000.0)],
+                              {"hopper": 3500.0})
+    rows = {r["method"]: r for r in table["rows"]}
+    assert rows["sail"]["mean_return"] == 3100.0 and rows["sail"]["seeds"] == 2
+    assert rows["sail"]["paper_return"] == 3539.56 and rows["sail_init"]["paper_return"] == 3412.58
+    assert rows["bc"]["paper_return"] == 1318.76 and round(rows["bc"]["percent_of_expert"], 1) == 28.6
 
 
 def test_a_users_body_joins_the_mismatch_suite_from_its_yaml_folder(cli, tmp_path, random_flat_dataset):
@@ -262,7 +305,7 @@ def test_suite_overrides_reach_the_methods_that_have_them_and_a_typo_is_refused(
     from xmorph.errors import XmorphError
     from xmorph.suite import Cell, experiment_cells, experiment_groups, load_experiment, run_cell
 
-    demos = {"swimmer": str(random_flat_dataset("swimmer", steps=20))}
+    demos = {("swimmer", 20): str(random_flat_dataset("swimmer", steps=20))}
     mismatch = load_experiment("mismatch")
     asked = {"imitators": ["light_swimmer"], "methods": ["bc", "sail"], "steps": 128, "steps_per_iteration": 64}
     bc, sail = experiment_cells(experiment_groups(mismatch, {**asked, "set": {"ppo.target_kl": 0.02,

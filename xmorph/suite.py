@@ -22,6 +22,7 @@ import datetime
 import itertools
 import json
 import os
+import re
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -56,15 +57,17 @@ MISMATCH_METHODS = ("sail", "bc", "gail", "bc_gail", "airl")
 
 def expert_body(imitator: str) -> str:
     """The standard body whose expert teaches `imitator`: the paper's pairing for its six bodies, else the root
-    of the imitator's `base` chain (a registered morphology built on ant, swimmer, ...)."""
+    of the imitator's `base` chain (a registered morphology built on ant, swimmer, ...); a standard body (one
+    with a Gymnasium task of its own and no base) is taught by its own expert, the standard imitation setting."""
     if imitator in MISMATCH:
         return MISMATCH[imitator]
     body = get_morphology(imitator)
     while body.base:
         body = get_morphology(body.base)
-    if body.name == imitator:
-        raise XmorphError(f"{imitator!r} has no base body whose expert could teach it: a mismatch body is built on "
-                          f"a standard one (`base: ant` in its YAML); the paper's are {', '.join(MISMATCH)}")
+    if body.name == imitator and not body.task:
+        raise XmorphError(f"{imitator!r} has no base body whose expert could teach it, nor a standard task of its "
+                          "own: a mismatch body is built on a standard one (`base: ant` in its YAML); the paper's "
+                          f"are {', '.join(MISMATCH)}")
     return body.name
 
 
@@ -222,8 +225,9 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
         if address:
             ray.init(address=address, log_to_driver=False, runtime_env=runtime_env)
         else:
-            ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                     runtime_env=runtime_env)
+            # "local": a Ray instance of its own, even where another process runs one on this machine
+            ray.init(address="local", num_cpus=num_cpus or os.cpu_count(), include_dashboard=False,
+                     log_to_driver=False, runtime_env=runtime_env)
     try:
         task = ray.remote(num_cpus=1)(run_cell)
         futures = {task.remote(cell, str(Path(root).resolve())): cell for cell in cells}
@@ -269,7 +273,7 @@ EXPERIMENT_KEYS = {
     "demos": "'expert': record num_demos episodes of each expert body's shipped expert.zip once, as a Minari "
              "dataset shared by every cell; 'generated' (default): each cell makes its own (the point's planner); "
              "or a Minari dataset's folder",
-    "num_demos": "demonstrations (with `demos: expert`, recorded per expert; default 20)",
+    "num_demos": "demonstrations (with `demos: expert`, recorded once per expert and count; default 20)",
     "seeds": "seeds, a cell each",
     "steps": "env steps per cell (iterations = steps // steps_per_iteration)",
     "iterations": "PPO iterations per cell (instead of steps)",
@@ -332,10 +336,11 @@ def experiment_groups(experiment: dict[str, Any], overrides: dict[str, Any] | No
     return groups
 
 
-def experiment_cells(groups: list[dict[str, Any]], demos: dict[str, str] | None = None) -> list[Cell]:
+def experiment_cells(groups: list[dict[str, Any]], demos: dict[tuple[str, int], str] | None = None) -> list[Cell]:
     """A cell per (imitator, maze, method, grid values, seed) of each group; `demos[expert]` is the dataset
     recorded for the groups with ``demos: expert``. A cell's name says what it is: imitator[-maze]-method
-    [-label][-grid values]-s<seed>; two cells of one name (groups not told apart by a label) are an error."""
+    [-label][-grid values][-d<expert episodes>]-s<seed>; two cells of one name (groups not told apart by a label)
+    are an error."""
     cells: dict[str, Cell] = {}
     for g in groups:
         methods = list(g["methods"])
@@ -349,7 +354,8 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[str, str] | None 
                                                                       g["seeds"]):
             base: dict[str, Any] = {"imitator": imitator, "seed": seed}
             if g["demos"] == "expert":
-                base.update(expert=expert_body(imitator), maze=None, demos=demos[expert_body(imitator)])
+                expert = expert_body(imitator)
+                base.update(expert=expert, maze=None, demos=demos[(expert, _expert_demos(g))])
             else:
                 base.update({k: g[k] for k in ("expert", "num_demos") if g.get(k) is not None})
                 if g["demos"] != "generated":
@@ -365,8 +371,11 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[str, str] | None 
                 base["iterations"] = int(g["iterations"])
             config = for_method(method, {**base, **merge(g["set"], unflatten(combo))})
             variant = "-".join([g.get("label", ""), *(f"{k}={v}" for k, v in combo.items())]).strip("-")
+            demos_tag = f"d{_expert_demos(g)}" if g["demos"] == "expert" else ""  # the count of expert episodes
             name = "-".join(str(p) for p in (imitator, "" if maze in (_DEFAULT, None, "none") else maze, method,
-                                             variant, f"s{seed}") if p != "")
+                                             variant, demos_tag, f"s{seed}") if p != "")
+            if name in cells and (cells[name].method, cells[name].config) == (method, config):
+                continue  # two groups asking for the same cell (a command line that set what told them apart)
             if name in cells:
                 raise XmorphError(f"two cells are named {name}: give each group a `label`")
             cells[name] = Cell(name, method, config, int(g["eval_episodes"]), bool(g["score_init"]), variant)
@@ -374,6 +383,11 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[str, str] | None 
 
 
 _DEFAULT = object()  # a group without `mazes`: the method's own maze
+
+
+def _expert_demos(group: dict[str, Any]) -> int:
+    """How many expert episodes a `demos: expert` group learns from (20 unless it says)."""
+    return int(group.get("num_demos") or 20)
 
 
 def _steps_per_iteration(method: str) -> int | None:
@@ -390,26 +404,26 @@ def unflatten(values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def record_expert_demos(experts: set[str], experts_dir: str | Path, out: Path, num_demos: int) -> tuple[dict, dict]:
-    """Each expert's shipped policy recorded once as a Minari dataset under out/demos (reused on a rerun), and
-    each expert's committed return: ({expert: dataset folder}, {expert: return})."""
+def record_expert_demos(wanted: set[tuple[str, int]], experts_dir: str | Path, out: Path) -> tuple[dict, dict]:
+    """Each (expert, number of episodes) recorded once from the expert's shipped policy as a Minari dataset under
+    out/demos (reused on a rerun), and each expert's committed return: ({(expert, n): folder}, {expert: return})."""
     demos, returns = {}, {}
-    for expert in sorted(experts):
+    for expert, episodes in sorted(wanted):
         zip_path = Path(experts_dir) / expert / "expert.zip"
         if not zip_path.is_file():
             raise XmorphError(f"no {expert} expert at {zip_path}: train one with `xmorph expert train "
                               f"--morphology {expert}` (or pass --experts-dir)")
         returns[expert] = json.loads((zip_path.parent / "expert.json").read_text())["evaluation"]["mean_return"]
-        dataset_id = f"xmorph/{expert}-expert-v0"
+        dataset_id = f"xmorph/{expert}-expert-{episodes}-v0"
         folder = out / "demos" / dataset_id
         if not (folder / "data" / "metadata.json").is_file():
             env = make_task_env(expert)
-            trajectories = collect_demonstrations(env, load_expert_policy(zip_path), num_demos, seed=0,
+            trajectories = collect_demonstrations(env, load_expert_policy(zip_path), episodes, seed=0,
                                                   only_successful=False, progress=False)
             folder = save_minari(trajectories, dataset_id, env, out / "demos",
-                                 description=f"{num_demos} episodes of {zip_path}")
+                                 description=f"{episodes} episodes of {zip_path}")
             env.close()
-        demos[expert] = str(folder)
+        demos[(expert, episodes)] = str(folder)
     return demos, returns
 
 
@@ -423,15 +437,13 @@ def run_experiment(spec: str | os.PathLike | dict[str, Any], out: str | Path, ex
     out = Path(out)
     groups = experiment_groups(experiment, overrides)
     by_demos = [g for g in groups if g["demos"] == "expert"]
-    if len({g.get("num_demos") for g in by_demos}) > 1:
-        raise XmorphError(f"experiment {experiment['name']}: groups recording expert demonstrations must agree "
-                          "on num_demos (one dataset per expert)")
-    experts = {expert_body(i) for g in by_demos for i in g["imitators"]}
-    demos, expert_returns = record_expert_demos(experts, experts_dir, out, by_demos[0].get("num_demos") or 20) \
-        if by_demos else ({}, {})
+    wanted = {(expert_body(i), _expert_demos(g)) for g in by_demos for i in g["imitators"]}
+    demos, expert_returns = record_expert_demos(wanted, experts_dir, out)
     started = provenance()
     results = run_cells(experiment_cells(groups, demos), out / "cells", address=address, num_cpus=num_cpus)
-    if by_demos:
+    if by_demos and all(r["config"]["imitator"] == r["config"]["expert"] for r in results):
+        markdown, table = standard_table(results, expert_returns)
+    elif by_demos:
         imitators = sorted({r["config"]["imitator"] for r in results})
         episodes = max(g["eval_episodes"] for g in by_demos)
         as_is = {i: expert_as_is(Path(experts_dir) / expert_body(i) / "expert.zip", i, episodes,
@@ -499,6 +511,48 @@ def mismatch_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
                      f"{percent_text(r['paper_sail_percent_of_expert'])} |"
                      + (f" {r['expert_as_is_return']:.1f} |" if as_is else ""))
     return "\n".join(lines) + "\n", {"rows": rows}
+
+
+_STANDARD = read_yaml(REFERENCE_DIR / "standard.yaml")
+"""The paper's standard benchmark (appendix, Tables 6-11): per task, the expert's and each method's return."""
+
+
+def standard_table(results: list[dict[str, Any]], expert_returns: dict[str, float]) -> tuple[str, dict]:
+    """Markdown and JSON for the standard setting (each body imitating its own expert), a row per (task, number
+    of demonstrations, method): the mean return over seeds (each seed's own mean over its episodes) +- the std
+    over seeds, percent of the expert, and the paper's figure and percent of its expert beside it. A cell that
+    scored its init (SAIL) adds a row `sail_init`, the paper's "our init"."""
+    groups: dict[tuple[str, int, str], list[float]] = {}
+    for r in results:
+        body, count = r["config"]["imitator"], _dataset_episodes(r)
+        groups.setdefault((body, count, _method_label(r)), []).append(r["evaluation"]["mean_return"])
+        if "init_evaluation" in r:
+            groups.setdefault((body, count, f"{_method_label(r)}_init"), []).append(
+                r["init_evaluation"]["mean_return"])
+    rows = []
+    for (body, count, method), returns in sorted(groups.items()):
+        paper = _STANDARD.get(body, {})
+        figure = paper.get("methods", {}).get(method, {}).get(count)
+        rows.append({"task": body, "num_demos": count, "method": method, "seeds": len(returns),
+                     "per_seed": returns, "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+                     "expert_return": expert_returns[body],
+                     "percent_of_expert": 100.0 * float(np.mean(returns)) / expert_returns[body],
+                     "paper_return": figure[0] if figure else None,
+                     "paper_percent_of_expert": 100.0 * figure[0] / paper["expert"][0] if figure else None})
+    lines = ["| task | demos | method | return (mean +- std over seeds) | % of expert | paper | paper % of its expert |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        paper = "-" if r["paper_return"] is None else f"{r['paper_return']:.1f}"
+        lines.append(f"| {r['task']} | {r['num_demos']} | {r['method']} | {r['mean_return']:.1f} +- "
+                     f"{r['std_return']:.1f} ({r['seeds']}) | {r['percent_of_expert']:.0f}% | {paper} | "
+                     f"{percent_text(r['paper_percent_of_expert'])} |")
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
+def _dataset_episodes(result: dict[str, Any]) -> int:
+    """The number of demonstrations a cell learnt from, from its dataset's name (xmorph/<body>-expert-<n>-v0)."""
+    match = re.search(r"-expert-(\d+)-v0", str(result["config"].get("demos", "")))
+    return int(match.group(1)) if match else int(result["config"].get("num_demos") or 0)
 
 
 def _method_label(result: dict[str, Any]) -> str:
