@@ -224,14 +224,18 @@ def test_expert_train_resumes_by_folder_with_its_own_settings(cli, tmp_path):
 def test_expert_policy_activation_is_named_in_yaml(cli, tmp_path):
     """`--set policy_kwargs={activation_fn: relu}` (RL Zoo's MuJoCo settings) builds SB3's policy with nn.ReLU; an
     unknown name is a one-line error."""
+    import json
+
     from stable_baselines3 import PPO
 
     out = tmp_path / "expert"
     code, _, err = cli("expert", "train", "--morphology", "hopper", "--algo", "ppo", "--steps", "64", "--out",
-                       str(out), "--set", "n_steps=64", "--set", "batch_size=32",
+                       str(out), "--set", "n_steps=64", "--set", "batch_size=32", "--normalize-rewards",
                        "--set", "policy_kwargs={activation_fn: relu, net_arch: [16]}")
     assert code == 0, err
     assert PPO.load(out / "expert.zip", device="cpu").policy.activation_fn.__name__ == "ReLU"
+    info = json.loads((out / "expert.json").read_text())  # rewards scaled in training only: nothing to apply
+    assert info["normalize_rewards"] and not (out / "obs_normalization.npz").exists()
     code, _, err = cli("expert", "train", "--morphology", "hopper", "--algo", "ppo", "--steps", "64", "--out",
                        str(tmp_path / "x"), "--set", "policy_kwargs={activation_fn: swish}")
     assert code == 2 and "activation_fn 'swish'" in err

@@ -149,6 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--normalize-observations", action="store_true",
                    help="train on observations normalised by running statistics (SB3 VecNormalize), saved "
                         "beside expert.zip and applied whenever the expert acts")
+    t.add_argument("--normalize-rewards", action="store_true",
+                   help="train on rewards scaled by a running estimate of the return's spread (SB3 VecNormalize, "
+                        "as RL Zoo's MuJoCo settings); training only")
     t.add_argument("--init-from", default=None, metavar="ZIP",
                    help="continue training this finished expert (same body, algorithm, seed and --set) "
                         "to --steps in all, when its checkpoint in training/ is gone")
@@ -456,7 +459,8 @@ def cmd_expert(args: argparse.Namespace) -> int:
         info = train_expert(saved["body"], saved["algorithm"], args.steps or saved["steps"], saved["seed"],
                             args.resume, threads=args.threads, checkpoint_every=args.checkpoint_every,
                             resume=True, normalize_observations=saved["normalize_observations"],
-                            init_from=saved.get("init_from"), **saved["algorithm_kwargs"])
+                            init_from=saved.get("init_from"), normalize_rewards=saved.get("normalize_rewards", False),
+                            **saved["algorithm_kwargs"])
         out = Path(args.resume)
     else:
         if not args.morphology:
@@ -466,7 +470,7 @@ def cmd_expert(args: argparse.Namespace) -> int:
         info = train_expert(args.morphology, args.algo, args.steps or 1_000_000, args.seed, out,
                             threads=args.threads, checkpoint_every=args.checkpoint_every,
                             normalize_observations=args.normalize_observations, init_from=args.init_from,
-                            **parse_overrides(args.set))
+                            normalize_rewards=args.normalize_rewards, **parse_overrides(args.set))
     print(yaml.safe_dump(info["evaluation"], sort_keys=False).rstrip())
     print(f"wrote {out}/expert.zip and expert.json")
     return 0

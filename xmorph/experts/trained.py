@@ -38,14 +38,17 @@ def _algorithm(name: str):
 def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed: int = 0,
                  out: str | Path | None = None, episodes: int = 20, threads: int | None = None,
                  checkpoint_every: int = 50_000, resume: bool = False, normalize_observations: bool = False,
-                 init_from: str | Path | None = None, **algorithm_kwargs: Any) -> dict[str, Any]:
+                 init_from: str | Path | None = None, normalize_rewards: bool = False,
+                 **algorithm_kwargs: Any) -> dict[str, Any]:
     """Train `algorithm` on the body's standard task for `steps` env steps; save expert.zip and expert.json
     (return over `episodes` evaluation episodes, the settings) to `out` (default experts/<body>).
 
     `normalize_observations` trains through SB3's VecNormalize (observations only, as RL Zoo's PPO does for the
     MuJoCo tasks): the swimmer's joint velocities are an order of magnitude larger than its angles, and PPO
     without it stalls far below the paper's expert. Its statistics are saved as obs_normalization.npz beside
-    expert.zip, so the expert acts on the raw observations of any body like one without.
+    expert.zip, so the expert acts on the raw observations of any body like one without. `normalize_rewards`
+    scales the rewards PPO learns from by a running estimate of the return's spread (VecNormalize's norm_reward,
+    as RL Zoo's MuJoCo settings do); it concerns training only, so nothing of it is saved with the expert.
 
     Every `checkpoint_every` steps the model (and SAC's replay buffer) is written to `out`/training/, so a killed
     run continues from there with `resume=True` (same body, algorithm, seed and keywords, checked) instead of
@@ -63,14 +66,15 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
     training = out / "training"
     settings = {"body": body, "algorithm": algorithm, "steps": steps, "seed": seed,
                 "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations,
-                **({"init_from": str(init_from)} if init_from else {})}
+                **({"init_from": str(init_from)} if init_from else {}),
+                **({"normalize_rewards": True} if normalize_rewards else {})}
     env = make_task_env(body)
     task_id = env.spec.id
-    if normalize_observations:
+    if normalize_observations or normalize_rewards:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
         raw = env
-        env = VecNormalize(DummyVecEnv([lambda: raw]), norm_obs=True, norm_reward=False,
+        env = VecNormalize(DummyVecEnv([lambda: raw]), norm_obs=normalize_observations, norm_reward=normalize_rewards,
                            gamma=algorithm_kwargs.get("gamma", 0.99))
     cls = _algorithm(algorithm)
     if resume and (training / "model.zip").is_file():
@@ -108,9 +112,11 @@ def train_expert(body: str, algorithm: str = "sac", steps: int = 1_000_000, seed
         (out / OBS_NORMALIZATION).unlink(missing_ok=True)  # a stale one would be applied to the new expert
     info = {"body": body, "task": task_id, "algorithm": algorithm, "steps": steps, "seed": seed,
             "algorithm_kwargs": algorithm_kwargs, "normalize_observations": normalize_observations,
-            **({"init_from": str(init_from)} if init_from else {}), "train_seconds": seconds, "evaluation": None,
+            **({"init_from": str(init_from)} if init_from else {}),
+            **({"normalize_rewards": True} if normalize_rewards else {}), "train_seconds": seconds, "evaluation": None,
             "made_by": f"xmorph expert train --morphology {body} --algo {algorithm} --steps {steps} --seed {seed}"
                        + (" --normalize-observations" if normalize_observations else "")
+                       + (" --normalize-rewards" if normalize_rewards else "")
                        + (f" --init-from {init_from}" if init_from else "")
                        + "".join(f" --set {k}={v}" for k, v in algorithm_kwargs.items())}
     (out / "expert.json").write_text(json.dumps(info, indent=2) + "\n")  # load_expert_policy reads it
