@@ -160,6 +160,44 @@ def mismatch() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"sources": MISMATCH_SOURCES, "rows": rows, "targets": checks}
 
 
+# ---- the refactor against the code before it --------------------------------------------------------------------
+REFACTOR_RUNS = {"refactor_disabled_swimmer_sail_seed0": "after the merge",
+                 "refactor_heavy_ant_sail_seed0": "after the merge",
+                 "refactor_heavy_ant_sail_seed0_before_merge": "before the merge"}
+"""One SAIL mismatch row per body kind on one machine, from the code after the training loops were merged and,
+for the heavy ant, before it."""
+
+
+def refactor() -> tuple[str, dict]:
+    """SAIL, seed 0, 300k steps, per body kind: the final return, its learning curve's evaluations, the
+    committed table's seeds beside it (made on another CPU), and whether two codes' curves agree."""
+    committed = {r["imitator"]: r for r in mismatch_rows(MISMATCH_SOURCES) if r["method"] == "sail"}
+    runs = {name: _load(name) for name in REFACTOR_RUNS}
+    rows = []
+    for name, code in REFACTOR_RUNS.items():
+        result, row = runs[name], runs[name]["rows"][0]
+        curve = next(iter(result["learning_curves"].values()))
+        same = [n for n in runs if n != name and runs[n]["rows"][0]["imitator"] == row["imitator"]]
+        rows.append({"source": name, "imitator": row["imitator"], "code": code, "commit": result["commit"][:7],
+                     "mean_return": row["mean_return"], "percent_of_expert": row["percent_of_expert"],
+                     "expert_as_is_return": row["expert_as_is_return"], "curve": curve,
+                     "committed_mean": committed[row["imitator"]]["mean_return"],
+                     "committed_std": committed[row["imitator"]]["std_return"],
+                     "committed_seeds": committed[row["imitator"]]["seeds"],
+                     "committed_expert_as_is": committed[row["imitator"]]["expert_as_is_return"],
+                     "curve_identical_to": [n for n in same if next(iter(runs[n]["learning_curves"].values()))
+                                            == curve]})
+    lines = ["| imitator | code (commit) | SAIL final, seed 0 | evaluations identical to | committed (seeds), "
+             "another CPU | expert as is here / committed |", "| --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        same = ", ".join(f"`{n}` (all {len(r['curve'])})" for n in r["curve_identical_to"]) or "-"
+        lines.append(f"| {r['imitator']} | {r['code']} ({r['commit']}) | {r['mean_return']:.1f} "
+                     f"({r['percent_of_expert']:.0f}%) | {same} | {r['committed_mean']:.1f} "
+                     f"+- {r['committed_std']:.1f} ({r['committed_seeds']}) | {r['expert_as_is_return']:.1f} / "
+                     f"{r['committed_expert_as_is']:.1f} |")
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
 # ---- a new body in half an hour ---------------------------------------------------------------------------------
 def variants() -> tuple[str, dict]:
     """Variants of the ant with no controller of their own, end to end (`benchmarks.variant_body`): the ant's
@@ -230,7 +268,8 @@ def headline() -> tuple[str, dict]:
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
-    "antmaze": antmaze, "mismatch": mismatch, "variants": variants, "threads": threads, "headline": headline}
+    "antmaze": antmaze, "mismatch": mismatch, "refactor": refactor, "variants": variants, "threads": threads,
+    "headline": headline}
 
 
 def render() -> dict[Path, str]:
