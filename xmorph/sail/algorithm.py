@@ -137,6 +137,8 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     """What phi scores: 'state' (the paper: phi(s')) or 'transition' (phi(s, s'), beyond the paper)."""
     critic_steps: int = 30
     """Full-batch critic updates per iteration."""
+    critic_hidden: tuple[int, ...] = (256, 256, 256)
+    """phi's hidden widths (the authors' 3x256; the network's width, not its input, sets the critic's cost)."""
     gp_weight: float = 1.0
     """Weight of the critic's gradient penalty."""
     reward_scale: float | None = None
@@ -272,7 +274,7 @@ class SAIL(OnPolicyAlgorithm):
         self.prior = ActionPrior(self.predictor, self.inverse, self.space, sigma=cfg.sigma, low=bounds[0],
                                  high=bounds[1])
         critic_dim = self.space.dim * (2 if cfg.critic_input == "transition" else 1)
-        self.critic = WassersteinCritic(critic_dim, gp_weight=cfg.gp_weight,
+        self.critic = WassersteinCritic(critic_dim, hidden=cfg.critic_hidden, gp_weight=cfg.gp_weight,
                                         reward_scale=cfg.reward_scale or 1.0 / self.task.time_limit)
         policy = (SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.task.obs_dim, cfg.sigma,
                                            cfg.min_subgoal_cells)
