@@ -188,3 +188,21 @@ def test_a_modifier_factor_must_be_finite_and_positive(factor):
 
     with pytest.raises(SpecError, match="'modify.gear': must be a finite positive number"):
         morphology_from_dict({"name": "t_bad_gear", "base": "ant", "modify": {"gear": factor}}, "<test>")
+
+
+def test_the_rover_drives_and_turns_in_a_maze():
+    """The shipped rover (its own MJCF, wheel-speed control): equal wheel targets drive it forward along its
+    heading, opposite ones turn it on the spot; it stays on its wheels."""
+    env = xmorph.make_maze_env("rover", "umaze")
+    obs, _ = env.reset(seed=0)
+    start = obs["achieved_goal"].copy()
+    for _ in range(20):
+        obs, _, terminated, _, _ = env.step(np.array([1.0, 1.0]))
+    moved = obs["achieved_goal"] - start
+    assert np.linalg.norm(moved) > 0.5 and not terminated and 0.03 < obs["observation"][2] < 0.1
+    quat = obs["observation"][3:7].copy()
+    here = obs["achieved_goal"].copy()
+    for _ in range(10):
+        obs, *_ = env.step(np.array([1.0, -1.0]))
+    assert np.linalg.norm(obs["achieved_goal"] - here) < 0.2 and abs(np.dot(quat, obs["observation"][3:7])) < 0.95
+    env.close()
