@@ -19,6 +19,7 @@ nav:
   - Experiments:
       - Point -> ant in the maze: experiments/antmaze.md
       - Dynamics mismatch: experiments/mismatch.md
+      - Standard imitation benchmark: experiments/standard.md
       - Other measurements: experiments/measurements.md
   - Reproducing the results: reproducing.md
   - FAQ: faq.md

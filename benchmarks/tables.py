@@ -224,6 +224,45 @@ def variants() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
+# ---- the standard imitation benchmark --------------------------------------------------------------------------
+STANDARD_SOURCES = ["standard_table1"]
+"""`xmorph suite standard` summaries (benchmarks/results/<name>.json), later ones replacing a row of the same
+(task, demonstrations, method)."""
+EXPERTS = ("swimmer", "ant", "hopper", "half_cheetah", "walker2d")
+
+
+def standard() -> tuple[str, dict]:
+    """The paper's Table 1 (and the appendix's rows measured so far) beside the paper's figures; and the experts
+    the demonstrations come from, with their return over 20 episodes."""
+    rows: dict[tuple, dict] = {}
+    for name in STANDARD_SOURCES:
+        if (RESULTS / f"{name}.json").is_file():
+            result = _load(name)
+            for r in result["rows"]:
+                rows[(r["task"], r["num_demos"], r["method"])] = {**r, "source": name, "commit": result["commit"][:7]}
+    experts = []
+    for body in EXPERTS:
+        path = ROOT / "xmorph" / "assets" / "experts" / body / "expert.json"
+        if path.is_file():
+            info = json.loads(path.read_text())
+            experts.append({"body": body, "task": info["task"], "algorithm": info["algorithm"], "steps": info["steps"],
+                            "train_hours": info["train_seconds"] / 3600, "return": info["evaluation"]["mean_return"],
+                            "std": info["evaluation"]["std_return"]})
+    lines = ["| expert | algorithm | env steps | training hours | return (20 episodes) |", "| --- | --- | --- | --- | --- |"]
+    lines += [f"| {e['task']} | {e['algorithm']} | {e['steps']:,} | {e['train_hours']:.1f} | {e['return']:.1f} +- "
+              f"{e['std']:.1f} |" for e in experts]
+    lines += ["", "| task | demos | method | return (mean +- std over seeds) | % of expert | paper | paper % |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows.values():
+        paper = "-" if r["paper_return"] is None else f"{r['paper_return']:.1f}"
+        lines.append(f"| {r['task']} | {r['num_demos']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f}"
+                     f" ({r['seeds']}) | {r['percent_of_expert']:.0f}% | {paper} | "
+                     f"{percent_text(r['paper_percent_of_expert'])} |")
+    if not rows:
+        lines.append("| (not measured yet) | | | | | | |")
+    return "\n".join(lines) + "\n", {"experts": experts, "rows": list(rows.values())}
+
+
 # ---- torch threads ----------------------------------------------------------------------------------------------
 def threads() -> tuple[str, dict]:
     """Seconds per SAIL iteration of the main job at 1 and 2 torch threads, alone and beside a busy process."""
@@ -268,8 +307,8 @@ def headline() -> tuple[str, dict]:
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
-    "antmaze": antmaze, "mismatch": mismatch, "refactor": refactor, "variants": variants, "threads": threads,
-    "headline": headline}
+    "antmaze": antmaze, "mismatch": mismatch, "refactor": refactor, "variants": variants, "standard": standard,
+    "threads": threads, "headline": headline}
 
 
 def render() -> dict[Path, str]:
