@@ -302,8 +302,27 @@ def headline() -> tuple[str, dict]:
              f"| dynamics mismatch, SAIL at 300k steps, % of the expert's return (paper's % in brackets) | "
              f"{percents('ant')}; {percents('swimmer')}; above BC, GAIL and AIRL on {beats} of {len(checks)} bodies "
              "| [mismatch](docs/experiments/mismatch.md) |",
-             "| the paper's standard imitation benchmark (Table 1) | not measured yet | |"]
+             _variants_line(variants()[1]["rows"]), _standard_line(standard()[1])]
     return "\n".join(lines) + "\n", {"antmaze_sail": sail, "mismatch_targets": list(checks.values())}
+
+
+def _variants_line(rows: list[dict]) -> str:
+    details = "[new bodies](docs/experiments/antmaze.md#new-bodies)"
+    if not rows:
+        return f"| a variant of the ant with no controller, end to end | not measured yet | {details} |"
+    shown = "; ".join(f"{r['imitator']} {r['final_success']:.2f} in {r['training_minutes']:.0f} min" for r in rows)
+    return (f"| a variant of the ant with no controller of its own, U-maze, end to end (controller adapted, then "
+            f"SAIL's 100 iterations), success over 100 episodes | {shown} | {details} |")
+
+
+def _standard_line(data: dict) -> str:
+    details = "[standard](docs/experiments/standard.md)"
+    finals = [r for r in data["rows"] if r["method"] == "sail"]
+    if not finals:
+        return f"| the paper's standard imitation benchmark (Table 1) | not measured yet | {details} |"
+    shown = "; ".join(f"{r['task']}-{r['num_demos']} {r['percent_of_expert']:.0f}% (paper "
+                      f"{percent_text(r['paper_percent_of_expert'])})" for r in finals)
+    return f"| the standard imitation benchmark, SAIL final, % of the expert's return | {shown} | {details} |"
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
