@@ -178,3 +178,28 @@ def test_version(cli, capsys):
     with pytest.raises(SystemExit) as stop:
         cli("--version")
     assert stop.value.code == 0 and capsys.readouterr().out.strip() == f"xmorph {xmorph.__version__}"
+
+
+def test_every_option_with_a_default_shows_it_in_its_help():
+    """argparse's formatter prints an option's default only beside a help text: every option with a default has
+    one, so every --help shows what a user gets without the option."""
+    import argparse
+
+    from xmorph.cli import build_parser
+
+    missing = []
+
+    def walk(parser: argparse.ArgumentParser, prefix: str) -> None:
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    walk(sub, f"{prefix} {name}")
+            elif (action.option_strings and action.default not in (None, argparse.SUPPRESS)
+                  and not isinstance(action, (argparse._StoreTrueAction, argparse._StoreFalseAction))
+                  and not action.help):
+                missing.append(f"{prefix} {action.option_strings[0]}")
+
+    walk(build_parser(), "xmorph")
+    assert missing == []
+    assert "(default: 2000000)" in subprocess.run([sys.executable, "-m", "xmorph.cli", "controller", "train", "--help"],
+                                                  capture_output=True, text=True, timeout=120).stdout

@@ -104,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "model (.zip, scored by its return on the body's standard task)")
     p.add_argument("--morphology", default=None, help="the body (default: the run's imitator, or point)")
     p.add_argument("--maze", default=None, help="the maze (default: the run's maze, or umaze)")
-    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--episodes", type=int, default=100, help="evaluation episodes")
     p.add_argument("--seed", type=int, default=10_000, help="first evaluation seed (default: 10000)")
     p.add_argument("--out", default=None, help="output folder (default: the run folder, or runs/eval-...)")
     p.add_argument("--video", default=None, metavar="FILE",
@@ -120,11 +120,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demos", help="record expert demonstrations as a Minari dataset")
     p.add_argument("--expert", default="point", help="the scripted expert / its morphology (default: point)")
-    p.add_argument("--maze", default="umaze")
+    p.add_argument("--maze", default="umaze", help="the maze the demonstrations cross")
     p.add_argument("-n", "--episodes", type=int, default=50, help="successful episodes to record")
     p.add_argument("--out", required=True, help="folder to write the Minari dataset into")
     p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian action noise (default: 0.1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seeds the episodes (episode k: seed + k)")
     p.add_argument("--dataset-id", default=None, help="Minari id (default: xmorph/<expert>-<maze>-v0)")
     p.add_argument("--expert-policy", default=None, metavar="ZIP",
                    help="a trained expert (`xmorph expert train`) on the standard task of --expert's body, "
@@ -136,9 +136,9 @@ def build_parser() -> argparse.ArgumentParser:
     t = s.add_parser("train", help="train it and write expert.zip and expert.json (its measured return)")
     t.add_argument("--morphology", default=None,
                    help="the body, whose morphology names its task (e.g. ant); not with --resume")
-    t.add_argument("--algo", choices=["sac", "ppo"], default="sac")
+    t.add_argument("--algo", choices=["sac", "ppo"], default="sac", help="the Stable-Baselines3 algorithm")
     t.add_argument("--steps", type=int, default=None, help="env steps in all (default: 1M; with --resume, the run's)")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0, help="seeds the algorithm and its env")
     t.add_argument("--out", default=None, help="folder (default: experts/<morphology>)")
     t.add_argument("--threads", type=int, default=None)
     t.add_argument("--checkpoint-every", type=int, default=50_000, metavar="STEPS",
@@ -191,13 +191,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("controller", help="a body's goal-conditioned controller (subgoal reaching)")
     s = p.add_subparsers(dest="action", required=True, metavar="ACTION")
     t = s.add_parser("train", help="train it by PPO in the open arena (or a maze with walls, --maze)")
-    t.add_argument("--morphology", default="ant")
+    t.add_argument("--morphology", default="ant", help="the body")
     t.add_argument("--maze", default="arena",
                    help="where subgoals are drawn (in line of sight, on free floor); default: the open arena")
-    t.add_argument("--steps", type=int, default=2_000_000)
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--steps", type=int, default=2_000_000, help="env steps")
+    t.add_argument("--seed", type=int, default=0, help="seeds everything")
     t.add_argument("--name", default=None, help="run folder name under --runs-dir")
-    t.add_argument("--runs-dir", default=RUNS_DIR)
+    t.add_argument("--runs-dir", default=RUNS_DIR, help="where the run folder is made")
     t.add_argument("--resume", metavar="RUN", default=None)
     t.add_argument("--threads", type=int, default=None)
     t.add_argument("--init-from", default=None, metavar="CHECKPOINT",
@@ -218,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="any other config field, e.g. --set ppo.target_kl=0.02 (repeatable; values are YAML)")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
-    e.add_argument("--episodes", type=int, default=100)
+    e.add_argument("--episodes", type=int, default=100, help="episodes (or walks, with --walks)")
     e.add_argument("--distance", type=float, default=1.0, help="subgoal distance in cells (default: 1)")
     e.add_argument("--walks", action="store_true",
                    help="measure path following instead: --episodes walks of --steps steps along random paths, "
