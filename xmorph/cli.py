@@ -105,25 +105,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--morphology", default=None, help="the body (default: the run's imitator, or point)")
     p.add_argument("--maze", default=None, help="the maze (default: the run's maze, or umaze)")
     p.add_argument("--episodes", type=int, default=100, help="evaluation episodes")
-    p.add_argument("--seed", type=int, default=10_000, help="first evaluation seed (default: 10000)")
+    p.add_argument("--seed", type=int, default=10_000, help="first evaluation seed")
     p.add_argument("--out", default=None, help="output folder (default: the run folder, or runs/eval-...)")
     p.add_argument("--video", default=None, metavar="FILE",
                    help="also render episodes from above to FILE (.mp4 or .gif; needs MUJOCO_GL=egl without a "
                         "display)")
     p.add_argument("--video-episodes", type=int, default=1, metavar="N",
-                   help="episodes in the video, the first N evaluation seeds (default: 1)")
+                   help="episodes in the video, the first N evaluation seeds")
     p.add_argument("--video-every", type=int, default=2, metavar="STEPS",
-                   help="one frame every STEPS env steps (default: 2)")
+                   help="one frame every STEPS env steps")
     p.add_argument("--video-size", type=int, default=480, metavar="PIXELS",
-                   help="the frames' width and height (default: 480)")
+                   help="the frames' width and height")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("demos", help="record expert demonstrations as a Minari dataset")
-    p.add_argument("--expert", default="point", help="the scripted expert / its morphology (default: point)")
+    p.add_argument("--expert", default="point", help="the scripted expert / its morphology")
     p.add_argument("--maze", default="umaze", help="the maze the demonstrations cross")
     p.add_argument("-n", "--episodes", type=int, default=50, help="successful episodes to record")
     p.add_argument("--out", required=True, help="folder to write the Minari dataset into")
-    p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian action noise (default: 0.1)")
+    p.add_argument("--noise", type=float, default=0.1, help="std of Gaussian action noise")
     p.add_argument("--seed", type=int, default=0, help="seeds the episodes (episode k: seed + k)")
     p.add_argument("--dataset-id", default=None, help="Minari id (default: xmorph/<expert>-<maze>-v0)")
     p.add_argument("--expert-policy", default=None, metavar="ZIP",
@@ -142,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", default=None, help="folder (default: experts/<morphology>)")
     t.add_argument("--threads", type=int, default=None)
     t.add_argument("--checkpoint-every", type=int, default=50_000, metavar="STEPS",
-                   help="write a checkpoint to <out>/training/ this often (default 50000; 0: never)")
+                   help="write a checkpoint to <out>/training/ this often (0: never)")
     t.add_argument("--resume", metavar="DIR", default=None,
                    help="continue the expert run killed in DIR (its --out), with its own settings; --steps may "
                         "extend it")
@@ -166,7 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "imitators, mazes, seeds, steps, set, grid, groups: see docs/guide.md)")
     p.add_argument("--out", default=None, help="suite folder, resumed if it exists (default: runs/suite-<name>)")
     p.add_argument("--experts-dir", default=str(EXPERTS_DIR),
-                   help="holds <body>/expert.zip for `demos: expert` (xmorph expert train); default: the experts "
+                   help="holds <body>/expert.zip for `demos: expert` (xmorph expert train); by default those "
                         "xmorph ships")
     p.add_argument("--imitators", nargs="+", default=None,
                    help="replace the experiment's; with `demos: expert`, any body built on a standard one (`base: "
@@ -193,7 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     t = s.add_parser("train", help="train it by PPO in the open arena (or a maze with walls, --maze)")
     t.add_argument("--morphology", default="ant", help="the body")
     t.add_argument("--maze", default="arena",
-                   help="where subgoals are drawn (in line of sight, on free floor); default: the open arena")
+                   help="where subgoals are drawn (in line of sight, on free floor)")
     t.add_argument("--steps", type=int, default=2_000_000, help="env steps")
     t.add_argument("--seed", type=int, default=0, help="seeds everything")
     t.add_argument("--name", default=None, help="run folder name under --runs-dir")
@@ -202,28 +202,28 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--threads", type=int, default=None)
     t.add_argument("--init-from", default=None, metavar="CHECKPOINT",
                    help="start from an earlier controller (a run checkpoint or controller.pt) instead of scratch")
-    t.add_argument("--subgoal-min", type=float, default=0.25, help="nearest subgoal, cells (default 0.25)")
-    t.add_argument("--subgoal-max", type=float, default=1.0, help="farthest subgoal, cells (default 1)")
+    t.add_argument("--subgoal-min", type=float, default=0.25, help="nearest subgoal, cells")
+    t.add_argument("--subgoal-max", type=float, default=1.0, help="farthest subgoal, cells")
     t.add_argument("--min-log-std", type=float, default=None, help="floor of the policy's log-std")
     t.add_argument("--reach-radius", type=float, default=0.15,
-                   help="a subgoal counts as reached within this many cells (default 0.15)")
+                   help="a subgoal counts as reached within this many cells")
     t.add_argument("--ctrl-cost", type=float, default=0.01,
-                   help="reward's control cost per step, times |a|^2 (default 0.01)")
+                   help="reward's control cost per step, times |a|^2")
     t.add_argument("--flip-penalty", type=float, default=2.0,
-                   help="reward's penalty when the body flips, which also ends the episode (default 2)")
+                   help="reward's penalty when the body flips, which also ends the episode")
     t.add_argument("--task", choices=("reach", "path"), default="reach",
                    help="reach: subgoals to reach, one after another; path: a subgoal kept ahead along a path "
-                        "with turns, as SAIL's subgoals are (default: reach)")
+                        "with turns, as SAIL's subgoals are")
     t.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="any other config field, e.g. --set ppo.target_kl=0.02 (repeatable; values are YAML)")
     e = s.add_parser("evaluate", help="reach accuracy of a controller (run folder or .pt)")
     e.add_argument("path")
     e.add_argument("--episodes", type=int, default=100, help="episodes (or walks, with --walks)")
-    e.add_argument("--distance", type=float, default=1.0, help="subgoal distance in cells (default: 1)")
+    e.add_argument("--distance", type=float, default=1.0, help="subgoal distance in cells")
     e.add_argument("--walks", action="store_true",
                    help="measure path following instead: --episodes walks of --steps steps along random paths, "
                         "the subgoal 0.45 cells ahead (as SAIL's are); fall rate and speed")
-    e.add_argument("--steps", type=int, default=600, help="steps per walk (default 600)")
+    e.add_argument("--steps", type=int, default=600, help="steps per walk")
     e.add_argument("--maze", default=None, help="where to measure (default: the run's maze, or the open arena)")
     e.add_argument("--gain", type=float, default=None,
                    help="measure (and ship) the controller acting at this gain on its actions (default: its own)")
@@ -238,7 +238,17 @@ def build_parser() -> argparse.ArgumentParser:
         show = s.add_parser("show", help="show one in full")
         show.add_argument("name")
         p.set_defaults(func=cmd_morphologies if kind == "morphologies" else cmd_mazes)
+    _show_defaults(parser)
     return parser
+
+
+def _show_defaults(parser: argparse.ArgumentParser) -> None:
+    """Every command's --help shows its options' defaults."""
+    parser.formatter_class = _DefaultsShown
+    for action in parser._actions:  # argparse keeps its subcommands here, and nowhere public
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _show_defaults(sub)
 
 
 def main(argv: list[str] | None = None) -> int:
