@@ -203,3 +203,11 @@ def test_every_option_with_a_default_shows_it_in_its_help():
     assert missing == []
     assert "(default: 2000000)" in subprocess.run([sys.executable, "-m", "xmorph.cli", "controller", "train", "--help"],
                                                   capture_output=True, text=True, timeout=120).stdout
+
+
+def test_a_body_that_cannot_walk_a_maze_is_refused_before_anything_trains(cli, tmp_path):
+    """Hopper's root slides along x and z: in a maze its 'y' would be its height. One line, exit 2, no run."""
+    code, _, err = cli("train", "--expert", "point", "--imitator", "hopper", "--maze", "umaze", "--num-demos", "1",
+                       "--runs-dir", str(tmp_path))
+    assert code == 2 and "'hopper' cannot walk a maze" in err and "rootz" in err and "Traceback" not in err
+    assert not any(p.name.startswith("controller-") for p in tmp_path.iterdir())

@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium_robotics.envs.maze import maze_v4
 
-from xmorph.errors import SpecError
+from xmorph.errors import SpecError, XmorphError
 from xmorph.goals import GoalProjection
 from xmorph.maze import Maze, get_maze
 from xmorph.morphology import Morphology, get_morphology
@@ -82,6 +82,7 @@ class MazeEnv(maze_v4.MazeEnv):
         self.target_site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
         self._goal_index = list(self.morphology.goal_index)
         self._placement_index = self._root_qpos_index(model)
+        _check_moves_in_the_plane(self.morphology, model, self._placement_index)
         self._upside_down = self.morphology.upside_down_test(model, self.body_env.data)
         body_dim = self.body_env.observation_space.shape[0]
         keep = np.ones(body_dim, dtype=bool)
@@ -183,3 +184,20 @@ class MazeEnv(maze_v4.MazeEnv):
             adr = int(model.jnt_qposadr[jid])
             return [adr, adr + 1]
         return list(self.morphology.goal_index)
+
+
+def _check_moves_in_the_plane(morphology: Morphology, model: mujoco.MjModel, qpos_index: list[int]) -> None:
+    """A body walks a maze only if the qpos entries that place it are motions along x and y: a free joint's
+    first two, or slide joints along x and y. A planar walker (Hopper's root slides along x and z) cannot, and
+    is refused here rather than trained on a y that is its height."""
+    for k, (axis, name) in zip(qpos_index, ((0, "x"), (1, "y"))):
+        joint = max((j for j in range(model.njnt) if model.jnt_qposadr[j] <= k), key=lambda j: model.jnt_qposadr[j])
+        kind, offset = model.jnt_type[joint], k - int(model.jnt_qposadr[joint])
+        free = kind == mujoco.mjtJoint.mjJNT_FREE and offset == axis
+        slide = kind == mujoco.mjtJoint.mjJNT_SLIDE and abs(float(model.jnt_axis[joint][axis])) > 0.99
+        if not (free or slide):
+            joint_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint) or f"joint {joint}"
+            raise XmorphError(f"{morphology.name!r} cannot walk a maze: qpos[{k}], which would be its {name}, belongs "
+                              f"to {joint_name!r}, not a motion along {name}; a maze needs a free root joint or slide "
+                              "joints along x and y (`root_joint` names the free one, `goal.index` the entries)")
+
