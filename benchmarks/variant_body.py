@@ -12,6 +12,7 @@ SAIL's steps and minutes, the wall clock of the command, and the success rates.
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import time
@@ -63,6 +64,7 @@ def main() -> None:
     controller = Run(controller_dir, resume=True, tensorboard=False).config
     adapt_steps, adapt_minutes = _minutes(latest_checkpoint(controller_dir))
     sail_steps, sail_minutes = _minutes(run_dir / "checkpoints" / "latest.pt")
+    calibration = run_dir / "controller_gain_calibration.json"
     env = xmorph.make_maze_env(args.imitator, config["maze"])
     init = evaluate_policy(load_policy(run_dir / "checkpoints" / "pretrained.pt"), env, episodes=args.episodes,
                            progress=False)
@@ -73,6 +75,8 @@ def main() -> None:
         "imitator": args.imitator, "base": xmorph.get_morphology(args.imitator).base, "run_dir": str(run_dir),
         "controller_source": f"adapted from {controller['init_from']}" if controller.get("init_from")
         else "trained from scratch", "controller_run": str(controller_dir),
+        "action_gain": controller.get("action_gain"),
+        "gain_calibration": json.loads(calibration.read_text()) if calibration.is_file() else None,
         "adaptation_env_steps": adapt_steps, "adaptation_minutes": adapt_minutes,
         "sail_env_steps": sail_steps, "sail_minutes": sail_minutes,
         "wall_minutes_this_invocation": wall / 60 if wall else None,

@@ -78,6 +78,10 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
     assert config["morphology"] == "t_bare_ant"
     assert config["init_from"] == (str(shipped_controller("ant")) if adapt else None)
     assert (config["action_gain"] in (0.7, 0.525, 0.35, 0.245)) == adapt  # the gain calibrated on the body
+    calibration = tmp_path / "r" / "controller_gain_calibration.json"
+    assert calibration.is_file() == adapt
+    if adapt:
+        assert len(json.loads(calibration.read_text())["measured"]) == 4
     assert (tmp_path / "r" / "checkpoints" / "pretrained.pt").is_file()
 
 

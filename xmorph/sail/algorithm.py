@@ -302,6 +302,7 @@ class SAIL(OnPolicyAlgorithm):
                                   "cells/100 steps" for m in measured)
                 tqdm.write(f"the {get_morphology(cfg.imitator).base} controller walking {cfg.imitator} at each "
                            f"gain ({shown}): fine-tuning at {gain:.2f}")
+                self.run.write_json("controller_gain_calibration.json", {"gain": gain, "measured": measured})
         else:
             adapt, how, steps = (ControllerConfig(morphology=cfg.imitator, seed=cfg.seed,
                                                   torch_threads=cfg.torch_threads), "training one", cfg.controller_steps)
