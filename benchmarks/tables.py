@@ -206,18 +206,20 @@ def variants() -> tuple[str, dict]:
     for r in _glob("variant_*_seed*"):
         total = r["adaptation_minutes"] + r["sail_minutes"]
         rows.append({"imitator": r["imitator"], "seed": r["config"]["seed"], "maze": r["config"]["maze"],
-                     "controller": r["controller_source"].replace(str(ROOT) + "/", ""),
+                     "controller": r["controller_source"].replace(str(ROOT) + "/", "").replace("/work/bench-wt/", ""),
+                     "action_gain": r.get("action_gain"),
                      "adaptation_env_steps": r["adaptation_env_steps"], "adaptation_minutes": r["adaptation_minutes"],
                      "sail_env_steps": r["sail_env_steps"], "sail_minutes": r["sail_minutes"],
                      "training_minutes": total, "wall_minutes": r["wall_minutes_this_invocation"],
                      "init_success": r["init"]["success_rate"], "final_success": r["final"]["success_rate"],
                      "final_flip_rate": r["final"]["flip_rate"], "commit": r["commit"][:7],
                      "load_average_1min": r["machine"]["load_average_1min"]})
-    lines = ["| body | maze | controller | adaptation: steps, min | SAIL: steps, min | training min (wall) | success: "
-             "init -> final | flips | commit |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| body | maze | controller | gain | adaptation: steps, min | SAIL: steps, min | training min (wall) | "
+             "success: init -> final | flips | commit |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         wall = f" ({r['wall_minutes']:.0f})" if r["wall_minutes"] else ""
-        lines.append(f"| {r['imitator']} | {r['maze']} | {r['controller']} | {r['adaptation_env_steps']:,}, "
+        gain = "-" if r["action_gain"] is None else f"{r['action_gain']:.2f}"
+        lines.append(f"| {r['imitator']} | {r['maze']} | {r['controller']} | {gain} | {r['adaptation_env_steps']:,}, "
                      f"{r['adaptation_minutes']:.1f} | {r['sail_env_steps']:,}, {r['sail_minutes']:.1f} | "
                      f"{r['training_minutes']:.1f}{wall} | {r['init_success']:.2f} -> {r['final_success']:.2f} | "
                      f"{r['final_flip_rate']:.2f} | {r['commit']} |")

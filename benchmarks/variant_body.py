@@ -24,7 +24,7 @@ import xmorph
 from benchmarks.common import record_start, write_result
 from xmorph.evaluate import evaluate_policy
 from xmorph.morphology import load_morphology_dir
-from xmorph.rl.policy import load_policy, policy_from_entry
+from xmorph.rl.policy import load_policy, load_policy_module, policy_from_entry
 from xmorph.runs import Run, latest_checkpoint
 
 
@@ -43,6 +43,9 @@ def main() -> None:
     parser.add_argument("--morphology-dir", action="append", default=[])
     parser.add_argument("--runs-dir", default="runs")
     parser.add_argument("--name", default=None, help="the run folder (default: variant-<body>-s<seed>)")
+    parser.add_argument("--note", default="", help="stored with the result (e.g. which code trained a read-back run)")
+    parser.add_argument("--result", default=None,
+                        help="the result file's name (default: variant_<body>_<maze>_seed<seed>)")
     args = parser.parse_args()
     record_start()
     for folder in args.morphology_dir:
@@ -71,11 +74,15 @@ def main() -> None:
     final_policy = policy_from_entry(torch.load(run_dir / "checkpoints" / "latest.pt", weights_only=False)["policy"])
     final = evaluate_policy(final_policy.frozen_act(), env, episodes=args.episodes, progress=False)
     env.close()
-    path = write_result(f"variant_{args.imitator}_{config['maze']}_seed{args.seed}", {
+    gain = controller.get("action_gain")
+    if gain is None and controller.get("init_from"):  # fine-tuned at its starting controller's own gain
+        gain = load_policy_module(controller["init_from"]).kwargs.get("action_gain", 1.0)
+    path = write_result(args.result or f"variant_{args.imitator}_{config['maze']}_seed{args.seed}", {
         "imitator": args.imitator, "base": xmorph.get_morphology(args.imitator).base, "run_dir": str(run_dir),
+        "note": args.note,
         "controller_source": f"adapted from {controller['init_from']}" if controller.get("init_from")
         else "trained from scratch", "controller_run": str(controller_dir),
-        "action_gain": controller.get("action_gain"),
+        "action_gain": gain,
         "gain_calibration": json.loads(calibration.read_text()) if calibration.is_file() else None,
         "adaptation_env_steps": adapt_steps, "adaptation_minutes": adapt_minutes,
         "sail_env_steps": sail_steps, "sail_minutes": sail_minutes,
