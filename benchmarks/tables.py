@@ -213,16 +213,22 @@ def variants() -> tuple[str, dict]:
                      "training_minutes": total, "wall_minutes": r["wall_minutes_this_invocation"],
                      "init_success": r["init"]["success_rate"], "final_success": r["final"]["success_rate"],
                      "final_flip_rate": r["final"]["flip_rate"], "commit": r["commit"][:7],
-                     "load_average_1min": r["machine"]["load_average_1min"]})
+                     "load_average_1min": r["machine"]["load_average_1min"], "note": r.get("note", "")})
     lines = ["| body | maze | controller | gain | adaptation: steps, min | SAIL: steps, min | training min (wall) | "
              "success: init -> final | flips | commit |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    notes = []
     for r in rows:
         wall = f" ({r['wall_minutes']:.0f})" if r["wall_minutes"] else ""
         gain = "-" if r["action_gain"] is None else f"{r['action_gain']:.2f}"
-        lines.append(f"| {r['imitator']} | {r['maze']} | {r['controller']} | {gain} | {r['adaptation_env_steps']:,}, "
+        if r["note"]:
+            notes.append(f"[{len(notes) + 1}] {r['note']}")
+        body = f"{r['imitator']} [{len(notes)}]" if r["note"] else r["imitator"]
+        lines.append(f"| {body} | {r['maze']} | {r['controller']} | {gain} | {r['adaptation_env_steps']:,}, "
                      f"{r['adaptation_minutes']:.1f} | {r['sail_env_steps']:,}, {r['sail_minutes']:.1f} | "
                      f"{r['training_minutes']:.1f}{wall} | {r['init_success']:.2f} -> {r['final_success']:.2f} | "
                      f"{r['final_flip_rate']:.2f} | {r['commit']} |")
+    if notes:
+        lines += [""] + [f"{n}  " for n in notes]
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
@@ -312,7 +318,8 @@ def _variants_line(rows: list[dict]) -> str:
     details = "[new bodies](docs/experiments/antmaze.md#new-bodies)"
     if not rows:
         return f"| a variant of the ant with no controller, end to end | not measured yet | {details} |"
-    shown = "; ".join(f"{r['imitator']} {r['final_success']:.2f} in {r['training_minutes']:.0f} min" for r in rows)
+    shown = "; ".join(f"{r['imitator']} {r['final_success']:.2f} in {r['training_minutes']:.0f} min" for r in rows
+                      if not r["note"])
     return (f"| a variant of the ant with no controller of its own, U-maze, end to end (controller adapted, then "
             f"SAIL's 100 iterations), success over 100 episodes | {shown} | {details} |")
 
