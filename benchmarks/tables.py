@@ -21,7 +21,7 @@ from typing import Any, Callable
 import numpy as np
 
 from benchmarks.common import RESULTS
-from xmorph.suite import percent_text
+from xmorph.suite import cells_table, percent_text
 
 ROOT = RESULTS.parent.parent
 OUT = ROOT / "docs" / "results"
@@ -232,6 +232,28 @@ def variants() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
+# ---- a robot of another kind ------------------------------------------------------------------------------------
+def rover() -> tuple[str, dict]:
+    """The rover's controller (trained from scratch, shipped) and point -> rover in the U and medium mazes, from
+    the summary of `xmorph suite benchmarks/experiments/rover.yaml`."""
+    made = json.loads((ROOT / "xmorph" / "assets" / "morphologies" / "rover" / "controller.json").read_text())
+    walk = made["path_following"]
+    lines = [f"Controller: `{made['made_by']}`, {made['train_seconds'] / 60:.1f} min of training; it reaches "
+             f"{made['reach_accuracy']['reach_rate']:.2f} of subgoals a cell away within 100 steps and walks paths at "
+             f"{100 * walk['cells_per_step']:.2f} cells per 100 steps, falling in {walk['fall_rate']:.0%} of "
+             f"{walk['walks']} walks.", ""]
+    data: dict[str, Any] = {"controller": made}
+    if (RESULTS / "rover_mazes.json").is_file():
+        summary = _load("rover_mazes")
+        markdown, table = cells_table(summary["cells"])
+        lines.append(markdown.rstrip("\n"))
+        lines.append(f"\nFrom `{summary['command']}` at {summary['commit'][:7]}.")
+        data.update(table)
+    else:
+        lines.append("Point -> rover: not measured yet.")
+    return "\n".join(lines) + "\n", data
+
+
 # ---- the standard imitation benchmark --------------------------------------------------------------------------
 STANDARD_SOURCES = ["standard_table1"]
 """`xmorph suite standard` summaries (benchmarks/results/<name>.json), later ones replacing a row of the same
@@ -335,7 +357,8 @@ def _standard_line(data: dict) -> str:
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
-    "antmaze": antmaze, "mismatch": mismatch, "refactor": refactor, "variants": variants, "standard": standard,
+    "antmaze": antmaze, "mismatch": mismatch, "refactor": refactor, "variants": variants, "rover": rover,
+    "standard": standard,
     "threads": threads, "headline": headline}
 
 
