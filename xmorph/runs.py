@@ -358,8 +358,9 @@ def provenance(command: str | None = None) -> dict[str, Any]:
     """What a result records beside its numbers: the command (default: this process's), the commit of the code
     (when it runs from a git checkout), the date and the machine."""
     if command is None:
-        program = Path(sys.argv[0]).name
-        command = " ".join([program if program == "xmorph" else f"python {sys.argv[0]}", *sys.argv[1:]])
+        program = Path(sys.argv[0])
+        cli = program.name == "xmorph" or program.parts[-2:] == ("xmorph", "cli.py")  # `python -m xmorph.cli`
+        command = " ".join(["xmorph" if cli else f"python {sys.argv[0]}", *sys.argv[1:]])
     return {
         "command": command,
         "commit": _git("rev-parse", "HEAD"),
