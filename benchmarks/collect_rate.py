@@ -1,11 +1,12 @@
 """Collection against the bare environment, for this checkout and an earlier commit, in one run.
 
-    python -m benchmarks.collect_rate [--against REV] [--rounds 3] [--steps 4096]
+    python -m benchmarks.collect_rate [--against REV] [--rounds 3] [--steps 4096] [--envs 1 2 3]
 
 What `xmorph train --expert point --imitator ant` collects with: the ant in the U-maze under the SubgoalPolicy
 (the shipped controller steered at f's subgoals, f trained as the default run trains it). Each round measures,
 in one process, the bare environment's step rate under random actions, the per-step cost of the policy mean
-alone, and `collect`'s step rate. With `--against REV` the same measurement runs on REV's code (a temporary git
+alone, and `collect`'s step rate with each number of envs in `--envs` (`num_envs`: blocks of the steps in
+parallel threads; this checkout only). With `--against REV` the same measurement runs on REV's code (a temporary git
 worktree, imported in a child process), alternating with this checkout's round by round so that both see the
 same machine load; the result has the medians of each and their ratios. Writes benchmarks/results/collect_rate.json.
 """
@@ -27,8 +28,10 @@ from benchmarks.common import record_start, write_result
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def measure(steps: int, seed: int = 0) -> dict[str, float]:
-    """One round in this process's xmorph: bare env, policy mean per step, collection (steps/s, us/step)."""
+def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
+    """One round in this process's xmorph: bare env, policy mean per step, collection (steps/s, us/step) in one
+    env and, for each n > 1 in `envs`, in n envs at once."""
+    import gymnasium as gym
     import numpy as np
     import torch
 
@@ -63,18 +66,26 @@ def measure(steps: int, seed: int = 0) -> dict[str, float]:
     for x in rollout.obs.astype(np.float64):
         mean_of(x)
     mean_us = 1e6 * (time.perf_counter() - start) / steps
-    return {"bare_steps_per_second": bare, "collect_steps_per_second": collect_rate,
-            "collect_fraction_of_bare": collect_rate / bare, "policy_mean_us": mean_us}
+    out = {"bare_steps_per_second": bare, "collect_steps_per_second": collect_rate,
+           "collect_fraction_of_bare": collect_rate / bare, "policy_mean_us": mean_us}
+    copies = [env] + [gym.make(env.spec) for _ in range(max(envs) - 1)]
+    for n in (n for n in envs if n > 1):
+        collect(copies[:n], policy, steps, rng, inputs_of)  # warm-up, as for one env
+        start = time.perf_counter()
+        collect(copies[:n], policy, steps, rng, inputs_of)
+        rate = steps / (time.perf_counter() - start)
+        out.update({f"collect_steps_per_second_{n}_envs": rate, f"collect_fraction_of_bare_{n}_envs": rate / bare})
+    return out
 
 
-def _child_round(tree: Path, steps: int) -> dict[str, float]:
+def _child_round(tree: Path, steps: int, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
     """`measure` on the code in `tree` (its xmorph first on the path), in a fresh process."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     # this file by its path, so that `tree` alone provides xmorph (and benchmarks.common)
     code = ("import importlib.util, json; "
             f"spec = importlib.util.spec_from_file_location('collect_rate', {str(Path(__file__).resolve())!r}); "
             "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m); "
-            f"print(json.dumps(m.measure({steps})))")
+            f"print(json.dumps(m.measure({steps}, envs={tuple(envs)!r})))")
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=tree, capture_output=True, text=True,
                          check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -89,6 +100,7 @@ def main() -> None:
     parser.add_argument("--against", default=None, help="an earlier commit to measure beside this checkout")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=4096)
+    parser.add_argument("--envs", type=int, nargs="+", default=[1, 2, 3], help="numbers of envs to collect in")
     args = parser.parse_args()
     record_start()
     ours: list[dict] = []
@@ -103,12 +115,12 @@ def main() -> None:
                 if args.against:
                     theirs.append(_child_round(tree, args.steps))
                     print(f"round {r} {args.against}: {theirs[-1]}", flush=True)
-                ours.append(_child_round(ROOT, args.steps))
+                ours.append(_child_round(ROOT, args.steps, tuple(args.envs)))
                 print(f"round {r} this checkout: {ours[-1]}", flush=True)
         finally:
             if args.against:
                 subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
-    result = {"steps": args.steps, "rounds": {"this_checkout": ours, **({args.against: theirs} if theirs else {})},
+    result = {"steps": args.steps, "envs": args.envs, "rounds": {"this_checkout": ours, **({args.against: theirs} if theirs else {})},
               "median": _medians(ours)}
     if theirs:
         before = _medians(theirs)
@@ -120,6 +132,9 @@ def main() -> None:
     m = result["median"]
     print(f"this checkout: bare {m['bare_steps_per_second']:.0f} steps/s, collect {m['collect_steps_per_second']:.0f} "
           f"({m['collect_fraction_of_bare']:.0%}), policy mean {m['policy_mean_us']:.0f} us")
+    for n in (n for n in args.envs if n > 1):
+        print(f"  in {n} envs: collect {m[f'collect_steps_per_second_{n}_envs']:.0f} steps/s "
+              f"({m[f'collect_fraction_of_bare_{n}_envs']:.2f}x bare)")
     if theirs:
         print(f"{args.against}: collect {before['collect_fraction_of_bare']:.0%} of bare, policy mean "
               f"{before['policy_mean_us']:.0f} us; speedup: policy mean {result['policy_mean_speedup']:.2f}x, "

@@ -21,6 +21,7 @@ from typing import Any, Callable
 import numpy as np
 
 from benchmarks.common import RESULTS
+from xmorph.maze import get_maze
 from xmorph.suite import cells_table, percent_text
 
 ROOT = RESULTS.parent.parent
@@ -63,8 +64,9 @@ def _antmaze_row(name: str, runs: list[dict], success_of, steps_of, note: str = 
 
 
 def antmaze() -> tuple[str, dict]:
-    """Point -> ant, U-maze: success over 100 evaluation episodes per seed of SAIL, its init and the baselines
-    (`benchmarks.antmaze_sail`, `benchmarks.antmaze_baselines`, `benchmarks.sail_point_umaze`)."""
+    """Point -> ant, U-maze: success over 100 evaluation episodes per seed of SAIL, its init and the baselines.
+    The files were written by the scripts the experiments umaze_1m.yaml and umaze_baselines.yaml replaced (the
+    same figures at a short budget: umaze_harness_equivalence.json), in their own format."""
     sail = _glob("antmaze_umaze_sail_seed[0-9]")
     final, steps = (lambda r: r["final"]["success_rate"]), (lambda r: r["sail_env_steps"])
     rows = [
@@ -73,8 +75,6 @@ def antmaze() -> tuple[str, dict]:
                      f"{sail[0]['config']['explore_steps']:,} exploration steps" if sail else ""),
         _antmaze_row("(b) controller following f's subgoals, no RL (SAIL's init)", sail,
                      lambda r: r["init"]["success_rate"], lambda r: 0, "the same runs before SAIL's iterations"),
-        _antmaze_row("(b) same, evaluated by the baseline script", _glob("antmaze_umaze_subgoals_seed*"),
-                     lambda r: r["evaluation"]["success_rate"], lambda r: 0),
         _antmaze_row("(a) controller straight at the goal", _glob("antmaze_umaze_straight"),
                      lambda r: r["evaluation"]["success_rate"], lambda r: 0, "deterministic: one evaluation"),
         _antmaze_row("(c) plain PPO on the dense reward", _glob("antmaze_umaze_dense_ppo_seed*"),
@@ -97,6 +97,36 @@ def antmaze() -> tuple[str, dict]:
         lines.append(f"| {r['method']} | {_spread(r['success_per_seed'])} | {len(r['success_per_seed'])} | "
                      f"{r['train_env_steps']:,} | {', '.join(r['commits'])} | {r['note']} |")
     return "\n".join(lines) + "\n", {"rows": rows}
+
+
+def mazes() -> tuple[str, dict]:
+    """Point -> ant in every built-in maze with the default command, from the summary of `xmorph suite
+    benchmarks/experiments/mazes.yaml`: success, reaching the goal's cell and flips, per maze over 3 seeds."""
+    if not (RESULTS / "antmaze_mazes.json").is_file():
+        return "Not measured yet.\n", {"rows": []}
+    summary = _load("antmaze_mazes")
+    by_maze: dict[str, list[dict]] = {}
+    for cell in summary["cells"]:
+        by_maze.setdefault(cell["config"]["maze"], []).append(cell)
+    lines = ["| maze | steps allowed | init | final: success over 100 episodes per seed | goal's cell | flips | "
+             "minutes of training |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = []
+    for maze in sorted(by_maze, key=lambda m: ("umaze", "medium", "large").index(m) if m in
+                       ("umaze", "medium", "large") else 3):
+        cells = sorted(by_maze[maze], key=lambda c: c["config"]["seed"])
+        final = [c["evaluation"]["success_rate"] for c in cells]
+        row = {"maze": maze, "seeds": [c["config"]["seed"] for c in cells], "success_per_seed": final,
+               "success_mean": float(np.mean(final)),
+               "init_per_seed": [c["init_evaluation"]["success_rate"] for c in cells],
+               "goal_cell_rate": float(np.mean([c["evaluation"]["goal_cell_rate"] for c in cells])),
+               "flip_rate": float(np.mean([c["evaluation"]["flip_rate"] for c in cells])),
+               "train_minutes": float(np.mean([c["train_seconds"] for c in cells])) / 60,
+               "max_episode_steps": get_maze(maze).time_limit("ant")}
+        rows.append(row)
+        lines.append(f"| {maze} | {row['max_episode_steps']} | {_spread(row['init_per_seed'])} | {_spread(final)} | "
+                     f"{row['goal_cell_rate']:.2f} | {row['flip_rate']:.2f} | {row['train_minutes']:.1f} |")
+    lines.append(f"\nFrom `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).")
+    return "\n".join(lines) + "\n", {"rows": rows, "commit": summary["commit"]}
 
 
 # ---- the dynamics-mismatch suite --------------------------------------------------------------------------------
@@ -332,8 +362,17 @@ def headline() -> tuple[str, dict]:
              f"| dynamics mismatch, SAIL at 300k steps, % of the expert's return (paper's % in brackets) | "
              f"{percents('ant')}; {percents('swimmer')}; above BC, GAIL and AIRL on {beats} of {len(checks)} bodies "
              "| [mismatch](docs/experiments/mismatch.md) |",
-             _variants_line(variants()[1]["rows"]), _standard_line(standard()[1])]
+             _mazes_line(mazes()[1]["rows"]), _variants_line(variants()[1]["rows"]), _standard_line(standard()[1])]
     return "\n".join(lines) + "\n", {"antmaze_sail": sail, "mismatch_targets": list(checks.values())}
+
+
+def _mazes_line(rows: list[dict]) -> str:
+    details = "[every maze](docs/experiments/antmaze.md#every-maze)"
+    if not rows:
+        return f"| point -> ant in every maze, the default command | not measured yet | {details} |"
+    shown = "; ".join(f"{r['maze']} {_spread(r['success_per_seed'])}" for r in rows)
+    return (f"| point -> ant in every built-in maze, the default command (SAIL's 100 iterations), success over 100 "
+            f"episodes per seed | {shown} | {details} |")
 
 
 def _variants_line(rows: list[dict]) -> str:
@@ -357,7 +396,7 @@ def _standard_line(data: dict) -> str:
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
-    "antmaze": antmaze, "mismatch": mismatch, "refactor": refactor, "variants": variants, "rover": rover,
+    "antmaze": antmaze, "mazes": mazes, "mismatch": mismatch, "refactor": refactor, "variants": variants, "rover": rover,
     "standard": standard,
     "threads": threads, "headline": headline}
 

@@ -145,6 +145,12 @@ def test_experiment_cells_cover_the_grid_and_groups_are_told_apart_by_label():
     assert a.config["iterations"] == 2 and b.config["ppo"] == {"lr": 1e-4, "target_kl": 0.02}
     with pytest.raises(XmorphError, match="two cells are named"):
         experiment_cells(experiment_groups(load_experiment({**spec, "groups": [{}, {"set": {"beta": 0.1}}]})))
+    # a budget on the command line replaces a group's of either kind; plain PPO's body is its `morphology`
+    spec = {"mazes": ["umaze"], "imitators": ["ant"], "groups": [{"label": "p", "methods": ["ppo"], "steps": 10**6},
+                                                                 {"label": "s", "methods": ["sail"], "iterations": 9}]}
+    ppo, sail = experiment_cells(experiment_groups(load_experiment(spec), {"iterations": 2}))
+    assert ppo.config["iterations"] == sail.config["iterations"] == 2
+    assert ppo.config["morphology"] == "ant" and "imitator" not in ppo.config and sail.config["imitator"] == "ant"
     with pytest.raises(XmorphError, match="unknown key 'seed'"):
         load_experiment({"imitators": ["ant"], "seed": 0})
     with pytest.raises(XmorphError, match="unknown experiment 'nope'.*mismatch"):

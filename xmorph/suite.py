@@ -99,7 +99,7 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     model = _model(cell)
     model.learn(run_dir=run_dir, resume=(run_dir / "config.yaml").is_file(), progress=False)
     cfg = model.config
-    task = make_task(cfg.imitator, cfg.maze)
+    task = make_task(getattr(cfg, "imitator", None) or cfg.morphology, cfg.maze)
     result = {"name": cell.name, "method": cell.method, "variant": cell.variant, "config": cell.config}
     try:
         result["evaluation"] = task.evaluate(model.actor(), cell.eval_episodes)
@@ -319,13 +319,18 @@ def load_experiment(spec: str | os.PathLike | dict[str, Any]) -> dict[str, Any]:
 
 def experiment_groups(experiment: dict[str, Any], overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """The experiment's groups, each with every key resolved (its own, else the experiment's, else the default);
-    `overrides` (the command line's) replace a key in every group, except `set`, which is merged."""
+    `overrides` (the command line's) replace a key in every group, except `set`, which is merged; a budget given
+    there (`steps` or `iterations`) replaces a group's budget of either kind."""
     overrides = dict(overrides or {})
     extra_set = unflatten(overrides.pop("set", {}) or {})
     top = {k: v for k, v in experiment.items() if k not in ("name", "groups")}
     groups = []
     for group in experiment.get("groups") or [{}]:
-        merged = {**_EXPERIMENT_DEFAULTS, **top, **group, **overrides}
+        merged = {**_EXPERIMENT_DEFAULTS, **top, **group}
+        for budget, other in (("steps", "iterations"), ("iterations", "steps")):
+            if budget in overrides:
+                merged.pop(other, None)
+        merged.update(overrides)
         merged["set"] = merge(merge(unflatten(top.get("set") or {}), unflatten(group.get("set") or {})),
                                    extra_set)
         if "steps" in merged and "iterations" in merged:
@@ -352,7 +357,9 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[tuple[str, int], 
         combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())] if grid else [{}]
         for imitator, maze, method, combo, seed in itertools.product(g["imitators"], mazes, methods, combos,
                                                                       g["seeds"]):
-            base: dict[str, Any] = {"imitator": imitator, "seed": seed}
+            # the body's field: `imitator` for the imitation methods, `morphology` for plain PPO and a controller
+            body_field = "imitator" if "imitator" in config_fields(method) else "morphology"
+            base: dict[str, Any] = {body_field: imitator, "seed": seed}
             if g["demos"] == "expert":
                 expert = expert_body(imitator)
                 base.update(expert=expert, maze=None, demos=demos[(expert, _expert_demos(g))])
@@ -566,7 +573,8 @@ def cells_table(results: list[dict[str, Any]]) -> tuple[str, dict]:
     env steps and minutes of training."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in results:
-        groups.setdefault((r["config"]["imitator"], r["config"].get("maze") or "-", _method_label(r)), []).append(r)
+        body = r["config"].get("imitator") or r["config"]["morphology"]  # plain PPO's and a controller's field
+        groups.setdefault((body, r["config"].get("maze") or "-", _method_label(r)), []).append(r)
     rows = []
     for (imitator, maze, method), cells in sorted(groups.items()):
         metric = "success_rate" if "success_rate" in cells[0]["evaluation"] else "mean_return"
