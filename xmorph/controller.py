@@ -362,6 +362,9 @@ class GoalController(OnPolicyAlgorithm):
             return [("warm_start", lambda: _warm_start(self.ac, self.config.init_from))]
         return [("inputs", lambda: fit_inputs_on_random_policy(self.env, self.ac, self.inputs, self.config.seed))]
 
+    def _make_env(self):
+        return make_controller_task(self.config)
+
     def _rollout_metrics(self, rollout: Rollout) -> dict[str, float]:
         return {"flips_per_episode": float(rollout.terminated.sum()) / max(int(rollout.episode_end.sum()), 1),
                 "policy_std": float(self.ac.policy.log_std.exp().mean().detach())}

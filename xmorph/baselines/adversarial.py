@@ -103,7 +103,8 @@ class AdversarialImitation(OnPolicyAlgorithm):
         return {f"init/{k}": v for k, v in self.evaluate().items()}
 
     def _collect(self, rng: np.random.Generator) -> Rollout:
-        rollout = collect(self.env, self.ac.policy, self.config.steps_per_iteration, rng, self.task.inputs)
+        rollout = collect(self.collect_envs, self.ac.policy, self.config.steps_per_iteration, rng,
+                          self.task.inputs)
         rollout.states = self.task.states_from_inputs(rollout.obs)
         rollout.next_states = self.task.states_from_inputs(rollout.next_obs)
         return rollout

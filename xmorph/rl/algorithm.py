@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
+import gymnasium as gym
 import numpy as np
 import torch
 from tqdm.auto import tqdm
@@ -63,6 +64,9 @@ class OnPolicyConfig(Config):
     """PPO iterations of `steps_per_iteration` env steps each (`learn(total_env_steps)` sets it)."""
     steps_per_iteration: int = 2048
     """Env steps collected per iteration, all used by one PPO update."""
+    num_envs: int = 1
+    """Envs collecting an iteration at once, each a block of steps_per_iteration / num_envs steps from a fresh
+    episode, in parallel threads (their physics overlaps); 1 is the plain loop."""
     value_warmup: int = 0
     """Iterations at the start in which only the value network learns."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -84,7 +88,7 @@ class OnPolicyConfig(Config):
 
     def __post_init__(self):
         super().__post_init__()
-        for name in ("steps_per_iteration", "eval_every", "eval_episodes", "checkpoint_every"):
+        for name in ("steps_per_iteration", "num_envs", "eval_every", "eval_episodes", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.iterations < 0:  # 0: pre-training only (SAIL's init)
@@ -231,8 +235,19 @@ class OnPolicyAlgorithm(Algorithm):
         return None
 
     def _collect(self, rng: np.random.Generator) -> Rollout:
-        """`steps_per_iteration` steps of the stochastic policy, starting from a fresh, seeded episode."""
-        return collect(self.env, self.ac.policy, self.config.steps_per_iteration, rng, self.inputs)
+        """`steps_per_iteration` steps of the stochastic policy, starting from fresh, seeded episodes."""
+        return collect(self.collect_envs, self.ac.policy, self.config.steps_per_iteration, rng, self.inputs)
+
+    @property
+    def collect_envs(self) -> list:
+        """`num_envs` envs to collect in: `self.env` and copies made by `_make_env`, once."""
+        if getattr(self, "_collect_envs", None) is None:
+            self._collect_envs = [self.env] + [self._make_env() for _ in range(self.config.num_envs - 1)]
+        return self._collect_envs
+
+    def _make_env(self):
+        """Another env like `self.env` (for `num_envs`): by default made again from its Gymnasium spec."""
+        return gym.make(self.env.spec)
 
     def _rollout_metrics(self, rollout: Rollout) -> dict[str, float]:
         return {}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,27 +41,56 @@ class Rollout:
                 zip(np.split(self.states, cuts), np.split(self.next_states, cuts), np.split(self.actions, cuts))]
 
 
-def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator,
+def collect(envs, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator,
             inputs_of: Callable[[dict], np.ndarray]) -> Rollout:
-    """`steps` steps from a fresh episode (seeded from `rng`); `inputs_of(obs)` is the policy's input."""
-    act_dim = policy.kwargs["act_dim"]
-    obs_buf = np.zeros((steps, policy.kwargs["obs_dim"]))
+    """`steps` steps of the stochastic policy; `inputs_of(obs)` is the policy's input.
+
+    `envs` is an env or a list of like envs: the steps are split into one block per env, each from a fresh
+    episode seeded from `rng`, and the blocks run in parallel threads (MuJoCo releases Python's GIL while it
+    simulates, so the bodies' physics overlaps), concatenated in env order. What a block does depends only on
+    its env, its seed and its noise, all drawn here in order first, so the threads' timing changes nothing and
+    one env is the plain loop."""
+    envs = list(envs) if isinstance(envs, (list, tuple)) else [envs]
+    n = min(len(envs), steps)
+    mean_of = policy.numpy_mean()
+    std = policy.log_std.exp().detach().numpy().astype(np.float64)
+    draws = []
+    for k in range(n):
+        size = steps // n + (k < steps % n)
+        draws.append((rng.standard_normal((size, policy.kwargs["act_dim"])), int(rng.integers(2**31))))
+    if n == 1:
+        blocks = [_collect_block(envs[0], mean_of, std, *draws[0], inputs_of)]
+    else:
+        with ThreadPoolExecutor(max_workers=n) as pool:
+            blocks = list(pool.map(lambda k: _collect_block(envs[k], mean_of, std, *draws[k], inputs_of), range(n)))
+    obs, next_obs, means, rewards, term, end, failed = (np.concatenate([b[i] for b in blocks]) for i in range(7))
+    actions = means + std * np.concatenate([noise for noise, _ in draws])
+    log_probs = gaussian_log_prob(torch.as_tensor(actions), torch.as_tensor(means),
+                                  torch.as_tensor(np.log(std))).numpy()
+    f32 = np.float32
+    return Rollout(obs.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
+                   term, end, [s for b in blocks for s in b[7]], failed, env_seconds=sum(b[8] for b in blocks))
+
+
+def _collect_block(env, mean_of: Callable[[np.ndarray], np.ndarray], std: np.ndarray, noise: np.ndarray, seed: int,
+                   inputs_of: Callable[[dict], np.ndarray]) -> tuple:
+    """One env's block of `len(noise)` steps from a fresh episode seeded `seed`: its arrays, the successes of its
+    finished episodes and its seconds inside env.step and reset."""
+    steps = len(noise)
+    clock = time.perf_counter  # the env's share of the time, so that the overhead of acting is measured exactly
+    env_seconds = 0.0
+    start = clock()
+    obs, _ = env.reset(seed=seed)
+    env_seconds += clock() - start
+    x = inputs_of(obs)
+    obs_buf = np.zeros((steps, len(x)))
     next_obs = np.zeros_like(obs_buf)
-    means = np.zeros((steps, act_dim))
+    means = np.zeros((steps, noise.shape[1]))
     rewards = np.zeros(steps, np.float32)
     term = np.zeros(steps, np.float32)
     failed = np.zeros(steps, np.float32)
     end = np.zeros(steps, np.float32)
     successes: list[bool] = []
-    mean_of = policy.numpy_mean()
-    std = policy.log_std.exp().detach().numpy().astype(np.float64)
-    noise = rng.standard_normal((steps, act_dim))
-    clock = time.perf_counter  # the env's share of the time, so that the overhead of acting is measured exactly
-    env_seconds = 0.0
-    start = clock()
-    obs, _ = env.reset(seed=int(rng.integers(2**31)))
-    env_seconds += clock() - start
-    x = inputs_of(obs)
     for t in range(steps):
         obs_buf[t] = x
         means[t] = mean_of(x)
@@ -79,12 +109,7 @@ def collect(env, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator
             env_seconds += clock() - start
             x = inputs_of(obs)
     end[-1] = 1.0
-    actions = means + std * noise
-    log_probs = gaussian_log_prob(torch.as_tensor(actions), torch.as_tensor(means),
-                                  torch.as_tensor(np.log(std))).numpy()
-    f32 = np.float32
-    return Rollout(obs_buf.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
-                   term, end, successes, failed, env_seconds=env_seconds)
+    return obs_buf, next_obs, means, rewards, term, end, failed, successes, env_seconds
 
 
 def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOConfig,

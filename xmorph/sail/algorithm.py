@@ -457,7 +457,8 @@ class SAIL(OnPolicyAlgorithm):
 
     # ---- one iteration (Algorithm 1, lines 4-9) ------------------------------------------------------------
     def _collect(self, rng: np.random.Generator) -> Rollout:
-        rollout = collect(self.env, self.ac.policy, self.config.steps_per_iteration, rng, self.task.inputs)
+        rollout = collect(self.collect_envs, self.ac.policy, self.config.steps_per_iteration, rng,
+                          self.task.inputs)
         rollout.states = self.task.states_from_inputs(rollout.obs).astype(np.float32)
         rollout.next_states = self.task.states_from_inputs(rollout.next_obs).astype(np.float32)
         return rollout
