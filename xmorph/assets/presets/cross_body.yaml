@@ -8,3 +8,5 @@ fields:
   final_approach_cells: 0.5   # within half a cell of the goal, the goal itself is the subgoal
   demo_noise: 0.6             # noisier point demonstrations: f also sees the way back to a corridor's centre
   predictor: mlp              # a plain MLP as f (the paper's Table 3 "None"): steadier subgoals across seeds
+  critic_hidden: [64, 64]     # phi on the 2-d goal space: a small critic, a tenth of the 3x256's time
+  num_envs: 2                 # an iteration's steps in two envs at once (blocks of 1024 >= the mazes' limits)
