@@ -1,6 +1,6 @@
 """Wall-clock of the main command, exactly as a user runs it, on this machine:
 
-    python -m benchmarks.antmaze_default_train
+    python -m benchmarks.antmaze_default_train [--against REV]
 
 Runs `xmorph train --expert point --imitator ant` with every default (U-maze, 50 generated point demonstrations,
 the shipped ant controller, 100 SAIL iterations) into runs/default-point-ant/ (removed first), timing it end to
@@ -8,18 +8,24 @@ end, then `xmorph evaluate` on the run folder (100 episodes, with the trajectory
 invocation, the bare environment's step rate with random actions (before and after the run: one 4096-step
 measurement swings by 10-15% on this machine, so the ratio is taken against their mean), against the collection
 rate of the run (its env steps over the time spent collecting), and against the rate of the same steps' env.step
-calls alone, timed inside the collection (what the policy's actions cost the physics: walls, contacts). Writes
-benchmarks/results/antmaze_default_train.json and copies the trajectory plot to
+calls alone, timed inside the collection (what the policy's actions cost the physics: walls, contacts).
+
+With `--against REV` the same command first runs on REV's code (a temporary git worktree, into
+runs/default-point-ant-REV/), so that the two trainings' times and phases are compared on one machine in one
+invocation, as ratios. Writes benchmarks/results/antmaze_default_train.json and copies the trajectory plot to
 antmaze_default_train_trajectories.png.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -27,46 +33,77 @@ import torch
 
 from benchmarks.common import RESULTS, env_step_rate, record_start, write_result
 
+ROOT = Path(__file__).resolve().parent.parent
 RUN = Path("runs") / "default-point-ant"
 
 
+def train_and_evaluate(run: Path, tree: Path = ROOT) -> dict:
+    """The main command and its evaluation on the code in `tree`, timed; the run's phases and success."""
+    shutil.rmtree(run, ignore_errors=True)
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    xmorph = [sys.executable, "-m", "xmorph.cli"]
+    start = time.perf_counter()
+    subprocess.run([*xmorph, "train", "--expert", "point", "--imitator", "ant", "--runs-dir",
+                    str(run.parent.resolve()), "--name", run.name], check=True, env=env, cwd=tree)
+    train_s = time.perf_counter() - start
+    start = time.perf_counter()
+    subprocess.run([*xmorph, "evaluate", str(run.resolve()), "--episodes", "100"], check=True, env=env, cwd=tree)
+    evaluate_s = time.perf_counter() - start
+    last = torch.load(run / "checkpoints" / "latest.pt", weights_only=False)
+    timings = last["timings"]
+    init = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()][0]
+    return {"run_dir": str(run), "train_wall_seconds": train_s, "evaluate_wall_seconds": evaluate_s,
+            "seconds_per_phase": timings, "sail_env_steps": last["env_steps"],
+            "pretrain_env_steps": last["pretrain_env_steps"],
+            "collect_steps_per_second": last["env_steps"] / timings["collect"],
+            "env_steps_per_second_inside_collection": last["env_steps"] / timings["collect_in_env"],
+            "init_success_rate_20_episodes": init.get("init/success_rate"),
+            "evaluation": json.loads((run / "evaluation.json").read_text())}
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--against", default=None, help="an earlier commit whose main command runs first")
+    args = parser.parse_args()
     # SIGTERM (kill, pkill) as SystemExit, so that subprocess.run kills the training child on the way out
     # instead of leaving it running beside whatever comes next
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     record_start()
-    shutil.rmtree(RUN, ignore_errors=True)
     bare_before = env_step_rate("ant", "umaze", steps=4096)
-    xmorph = [sys.executable, "-m", "xmorph.cli"]
-    start = time.perf_counter()
-    subprocess.run([*xmorph, "train", "--expert", "point", "--imitator", "ant", "--runs-dir", str(RUN.parent),
-                    "--name", RUN.name], check=True)
-    train_s = time.perf_counter() - start
-    start = time.perf_counter()
-    subprocess.run([*xmorph, "evaluate", str(RUN), "--episodes", "100"], check=True)
-    evaluate_s = time.perf_counter() - start
+    before = None
+    if args.against:
+        with tempfile.TemporaryDirectory() as tmp:
+            tree = Path(tmp) / "against"
+            subprocess.run(["git", "worktree", "add", "--detach", str(tree), args.against], cwd=ROOT, check=True,
+                           capture_output=True)
+            try:
+                before = train_and_evaluate(RUN.with_name(f"{RUN.name}-{args.against}"), tree)
+            finally:
+                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
+    result = train_and_evaluate(RUN)
     bare_after = env_step_rate("ant", "umaze", steps=4096)
     bare = (bare_before + bare_after) / 2
-    last = torch.load(RUN / "checkpoints" / "latest.pt", weights_only=False)
-    timings = last["timings"]
-    collect_rate = last["env_steps"] / timings["collect"]
-    in_env_rate = last["env_steps"] / timings["collect_in_env"]  # the same steps' env.step alone
-    evaluation = json.loads((RUN / "evaluation.json").read_text())
+    result.update(bare_env_steps_per_second=bare, bare_env_before_and_after=[bare_before, bare_after],
+                  collect_fraction_of_bare_env=result["collect_steps_per_second"] / bare,
+                  collect_fraction_of_env_inside_collection=result["collect_steps_per_second"]
+                  / result["env_steps_per_second_inside_collection"])
     shutil.copy(RUN / "trajectories.png", RESULTS / "antmaze_default_train_trajectories.png")
-    init = [json.loads(line) for line in (RUN / "metrics.jsonl").read_text().splitlines()][0]
-    result = {"run_dir": str(RUN), "train_wall_seconds": train_s, "evaluate_wall_seconds": evaluate_s,
-              "seconds_per_phase": timings, "sail_env_steps": last["env_steps"],
-              "pretrain_env_steps": last["pretrain_env_steps"],
-              "bare_env_steps_per_second": bare, "bare_env_before_and_after": [bare_before, bare_after],
-              "collect_steps_per_second": collect_rate,
-              "env_steps_per_second_inside_collection": in_env_rate,
-              "collect_fraction_of_env_inside_collection": collect_rate / in_env_rate,
-              "collect_fraction_of_bare_env": collect_rate / bare,
-              "init_success_rate_20_episodes": init.get("init/success_rate"), "evaluation": evaluation}
+    if before is not None:
+        phases = ("collect", "critic", "ppo")
+        result.update(against=args.against, against_run=before,
+                      speedup={"train": before["train_wall_seconds"] / result["train_wall_seconds"],
+                               **{k: before["seconds_per_phase"][k] / result["seconds_per_phase"][k] for k in phases}},
+                      share_of_iterations={
+                          name: {k: run["seconds_per_phase"][k] / sum(run["seconds_per_phase"][p] for p in phases)
+                                 for k in phases} for name, run in (("before", before), ("after", result))})
     path = write_result("antmaze_default_train", result)
-    print(f"train {train_s / 60:.1f} min, evaluate {evaluate_s:.0f} s; collection {collect_rate:.0f} steps/s = "
-          f"{collect_rate / bare:.0%} of the bare env's {bare:.0f} under random actions, "
-          f"{collect_rate / in_env_rate:.0%} of the {in_env_rate:.0f} of its own env steps\nwrote {path}")
+    print(f"train {result['train_wall_seconds'] / 60:.1f} min, evaluate {result['evaluate_wall_seconds']:.0f} s, "
+          f"success {result['evaluation']['success_rate']:.2f}; collection {result['collect_steps_per_second']:.0f} "
+          f"steps/s = {result['collect_fraction_of_bare_env']:.0%} of the bare env's {bare:.0f} under random actions")
+    if before is not None:
+        print(f"{args.against}: train {before['train_wall_seconds'] / 60:.1f} min, success "
+              f"{before['evaluation']['success_rate']:.2f}; speedup {result['speedup']}")
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
