@@ -1,6 +1,6 @@
 """Collection against the bare environment, for this checkout and an earlier commit, in one run.
 
-    python -m benchmarks.collect_rate [--against REV] [--rounds 3] [--steps 4096] [--envs 1 2 3]
+    python -m benchmarks.collect_rate [--against REV] [--rounds 3] [--steps 4096] [--envs 1 2 3] [--name NAME]
 
 What `xmorph train --expert point --imitator ant` collects with: the ant in the U-maze under the SubgoalPolicy
 (the shipped controller steered at f's subgoals, f trained as the default run trains it). Each round measures,
@@ -8,7 +8,7 @@ in one process, the bare environment's step rate under random actions, the per-s
 alone, and `collect`'s step rate with each number of envs in `--envs` (`num_envs`: blocks of the steps in
 parallel threads; this checkout only). With `--against REV` the same measurement runs on REV's code (a temporary git
 worktree, imported in a child process), alternating with this checkout's round by round so that both see the
-same machine load; the result has the medians of each and their ratios. Writes benchmarks/results/collect_rate.json.
+same machine load; the result has the medians of each and their ratios. Writes benchmarks/results/NAME.json (collect_rate.json).
 """
 
 from __future__ import annotations
@@ -100,7 +100,8 @@ def main() -> None:
     parser.add_argument("--against", default=None, help="an earlier commit to measure beside this checkout")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--steps", type=int, default=4096)
-    parser.add_argument("--envs", type=int, nargs="+", default=[1, 2, 3], help="numbers of envs to collect in")
+    parser.add_argument("--envs", type=int, nargs="+", default=[1], help="numbers of envs to collect in")
+    parser.add_argument("--name", default="collect_rate", help="the result file's name")
     args = parser.parse_args()
     record_start()
     ours: list[dict] = []
@@ -128,7 +129,7 @@ def main() -> None:
         result["against"] = args.against
         result["policy_mean_speedup"] = before["policy_mean_us"] / result["median"]["policy_mean_us"]
         result["collect_speedup"] = result["median"]["collect_steps_per_second"] / before["collect_steps_per_second"]
-    path = write_result("collect_rate", result)
+    path = write_result(args.name, result)
     m = result["median"]
     print(f"this checkout: bare {m['bare_steps_per_second']:.0f} steps/s, collect {m['collect_steps_per_second']:.0f} "
           f"({m['collect_fraction_of_bare']:.0%}), policy mean {m['policy_mean_us']:.0f} us")
