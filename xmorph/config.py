@@ -66,18 +66,28 @@ def merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, An
 def parse_overrides(items: Iterable[str], flag: str = "--set") -> dict[str, Any]:
     """``NAME=VALUE`` strings as a mapping, the values parsed as YAML (numbers, lists, booleans, null); a dotted
     NAME (``ppo.target_kl``) sets a field of a nested config."""
-    out: dict[str, Any] = {}
+    flat: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
             raise ConfigError(f"{flag} {item}: expected NAME=VALUE")
         key, value = item.split("=", 1)
-        *parents, name = key.strip().split(".")
+        flat[key.strip()] = yaml_value(value)
+    return unflatten(flat, flag)
+
+
+def unflatten(values: Mapping[str, Any], flag: str = "--set") -> dict[str, Any]:
+    """Dotted names as nested mappings: ``{"ppo.target_kl": 0.02}`` as ``{"ppo": {"target_kl": 0.02}}``,
+    merged with the nested ones already there."""
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        *parents, name = str(key).split(".")
         node = out
         for parent in parents:
             node = node.setdefault(parent, {})
             if not isinstance(node, dict):
-                raise ConfigError(f"{flag} {item}: {parent} is set to a value and also has fields")
-        node[name] = yaml_value(value)
+                raise ConfigError(f"{flag} {key}: {parent} is set to a value and also has fields")
+        node[name] = merge(node[name], value) if isinstance(node.get(name), dict) and isinstance(value, Mapping) \
+            else value
     return out
 
 

@@ -34,7 +34,7 @@ import yaml
 
 from xmorph.assets import EXPERIMENTS_DIR, EXPERTS_DIR, REFERENCE_DIR
 from xmorph.demos import collect_demonstrations, save_minari
-from xmorph.config import merge
+from xmorph.config import merge, unflatten
 from xmorph.errors import UnknownNameError, XmorphError
 from xmorph.experts.trained import load_expert_policy
 from xmorph.maze import PATH_ENV_VAR as MAZE_PATH, REGISTRY as MAZES
@@ -400,15 +400,6 @@ def _expert_demos(group: dict[str, Any]) -> int:
 def _steps_per_iteration(method: str) -> int | None:
     """The method's default env steps per iteration (None: it does not iterate on env steps, as BC)."""
     return getattr(method_class(method).config_class(), "steps_per_iteration", None)
-
-
-def unflatten(values: dict[str, Any]) -> dict[str, Any]:
-    """``{"ppo.target_kl": 0.02}`` as ``{"ppo": {"target_kl": 0.02}}``."""
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        head, _, rest = str(key).partition(".")
-        out = merge(out, {head: unflatten({rest: value})} if rest else {head: value})
-    return out
 
 
 def record_expert_demos(wanted: set[tuple[str, int]], experts_dir: str | Path, out: Path) -> tuple[dict, dict]:
