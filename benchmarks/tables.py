@@ -22,7 +22,7 @@ import numpy as np
 
 from benchmarks.common import RESULTS
 from xmorph.maze import get_maze
-from xmorph.suite import cells_table, percent_text
+from xmorph.suite import cells_table, percent_text, standard_markdown
 
 ROOT = RESULTS.parent.parent
 OUT = ROOT / "docs" / "results"
@@ -311,15 +311,7 @@ def standard() -> tuple[str, dict]:
     lines = ["| expert | algorithm | env steps | training hours | return (20 episodes) |", "| --- | --- | --- | --- | --- |"]
     lines += [f"| {e['task']} | {e['algorithm']} | {e['steps']:,} | {e['train_hours']:.1f} | {e['return']:.1f} +- "
               f"{e['std']:.1f} |" for e in experts]
-    lines += ["", "| task | demos | method | return (mean +- std over seeds) | % of expert | paper | paper % |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
-    for r in rows.values():
-        paper = "-" if r["paper_return"] is None else f"{r['paper_return']:.1f}"
-        lines.append(f"| {r['task']} | {r['num_demos']} | {r['method']} | {r['mean_return']:.1f} +- {r['std_return']:.1f}"
-                     f" ({r['seeds']}) | {r['percent_of_expert']:.0f}% | {paper} | "
-                     f"{percent_text(r['paper_percent_of_expert'])} |")
-    if not rows:
-        lines.append("| (not measured yet) | | | | | | |")
+    lines += ["", standard_markdown(list(rows.values())).rstrip("\n")]
     return "\n".join(lines) + "\n", {"experts": experts, "rows": list(rows.values())}
 
 

@@ -537,6 +537,11 @@ def standard_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
                      "percent_of_expert": 100.0 * float(np.mean(returns)) / expert_returns[body],
                      "paper_return": figure[0] if figure else None,
                      "paper_percent_of_expert": 100.0 * figure[0] / paper["expert"][0] if figure else None})
+    return standard_markdown(rows), {"rows": rows}
+
+
+def standard_markdown(rows: list[dict[str, Any]]) -> str:
+    """The standard table's rows (`standard_table`'s JSON) as Markdown."""
     lines = ["| task | demos | method | return (mean +- std over seeds) | % of expert | paper | paper % of its expert |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
@@ -544,7 +549,9 @@ def standard_table(results: list[dict[str, Any]], expert_returns: dict[str, floa
         lines.append(f"| {r['task']} | {r['num_demos']} | {r['method']} | {r['mean_return']:.1f} +- "
                      f"{r['std_return']:.1f} ({r['seeds']}) | {r['percent_of_expert']:.0f}% | {paper} | "
                      f"{percent_text(r['paper_percent_of_expert'])} |")
-    return "\n".join(lines) + "\n", {"rows": rows}
+    if not rows:
+        lines.append("| (not measured yet) | | | | | | |")
+    return "\n".join(lines) + "\n"
 
 
 def _dataset_episodes(result: dict[str, Any]) -> int:
