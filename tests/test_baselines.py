@@ -30,6 +30,32 @@ def test_behavioural_cloning_learns_the_point_expert():
     assert before <= 0.2 and after >= 0.7, (before, after)
 
 
+def test_vae_bc_acts_by_its_encoders_mean_folded_into_the_policy(monkeypatch):
+    """VAE-BC (Table 4) fits a beta-VAE to the point's actions; the deployed policy is one MLP whose output is
+    exactly the decoder at the encoder's mean, and it learns: the loss falls and it crosses the U-maze."""
+    from xmorph.baselines import bc
+
+    torch.manual_seed(0)
+    env = xmorph.make_maze_env("point", "umaze")
+    demos = collect_demonstrations(env, make_expert("point", env, noise=0.1, seed=0), 20, seed=0, progress=False)
+    cfg = BCConfig(updates=3000, hidden=(64, 64), vae_beta=0.001)
+    ac = ActorCritic(8, 2, hidden=cfg.policy_hidden, cell_size=1.0)
+    fitted = []
+    real_fold = bc.ActionVAE.fold_into
+    monkeypatch.setattr(bc.ActionVAE, "fold_into", lambda self, mean: (fitted.append(self), real_fold(self, mean)))
+    losses = behavioural_cloning(demos, ac, cfg)
+    x = ac.policy.normalizer(torch.as_tensor(np.concatenate([d.policy_inputs() for d in demos[:2]]),
+                                             dtype=torch.float32))
+    with torch.no_grad():
+        mu = fitted[0].encoder(x)[:, :bc.ActionVAE.latent_dim]
+        torch.testing.assert_close(ac.policy.mean(x), fitted[0].decoder(mu), rtol=1e-5, atol=1e-5)
+    assert cfg.policy_hidden == (64, 64, 64, 64) and losses[-1] < 0.5 * losses[0]
+    after = evaluate_policy(ac.policy.frozen_act(), env, episodes=20, progress=False).success_rate
+    assert after >= 0.6, after
+    with pytest.raises(Exception, match="vae_beta"):
+        BCConfig(vae_beta=-1.0)
+
+
 def test_behavioural_cloning_refuses_another_action_space():
     env = xmorph.make_maze_env("point", "umaze")
     demos = collect_demonstrations(env, make_expert("point", env, seed=0), 1, seed=0, progress=False)

@@ -16,12 +16,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch
+from torch import nn
 
 from xmorph.config import ConfigError
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.rl.algorithm import Algorithm
-from xmorph.rl.nets import as_tensor
+from xmorph.rl.nets import as_tensor, mlp
 from xmorph.rl.policy import policy_entry
 from xmorph.rl.ppo import ActorCritic
 from xmorph.runs import Run, default_run_name
@@ -42,6 +43,10 @@ class BCConfig(ImitationSetup):
     """Minibatch size."""
     lr: float = 1e-3
     """Adam's step size."""
+    vae_beta: float | None = None
+    """None: plain BC (an MLP). A number: VAE-BC (the paper's Table 4), the policy's mean a beta-VAE from the
+    observation to the action (encoder `hidden`, decoder its first two widths, latent 128), trained with this
+    weight on the KL term and acting by the encoder's mean."""
     eval_episodes: int = 20
     """Episodes of the final evaluation."""
 
@@ -49,10 +54,19 @@ class BCConfig(ImitationSetup):
         super().__post_init__()
         if self.updates < 1:
             raise ConfigError(f"updates must be at least 1, got {self.updates}")
+        if self.vae_beta is not None and (self.vae_beta < 0 or len(self.hidden) < 2):
+            raise ConfigError(f"vae_beta must be >= 0 with at least two hidden widths, got {self.vae_beta} and "
+                              f"{self.hidden}")
+
+    @property
+    def policy_hidden(self) -> tuple[int, ...]:
+        """The deployed policy's hidden widths: VAE-BC's encoder and decoder folded into one MLP."""
+        return self.hidden if self.vae_beta is None else (*self.hidden, *self.hidden[:2])
 
 
 def behavioural_cloning(demos: Sequence[Trajectory], ac: ActorCritic, cfg: BCConfig = BCConfig()) -> list[float]:
-    """Fit `ac.policy`'s mean to the demonstrations' actions (MSE); returns the loss every 100 updates."""
+    """Fit `ac.policy`'s mean to the demonstrations' actions (MSE; with `cfg.vae_beta`, a beta-VAE's loss);
+    returns the loss every 100 updates."""
     obs = np.concatenate([d.policy_inputs()[:-1] for d in demos])  # the last observation has no action
     actions = np.concatenate([d.actions for d in demos])
     if actions.shape[1] != ac.policy.kwargs["act_dim"]:
@@ -62,17 +76,60 @@ def behavioural_cloning(demos: Sequence[Trajectory], ac: ActorCritic, cfg: BCCon
     ac.policy.normalizer.fit(obs)
     obs_t, actions_t = as_tensor(obs), as_tensor(actions).clamp(-1.0, 1.0)
     gen = torch.Generator().manual_seed(cfg.seed)
-    opt = torch.optim.Adam(ac.policy.mean.parameters(), lr=cfg.lr)
+    vae = None if cfg.vae_beta is None else ActionVAE(obs.shape[1], actions.shape[1], cfg.hidden)
+    fitted = ac.policy.mean if vae is None else vae
+    opt = torch.optim.Adam(fitted.parameters(), lr=cfg.lr)
     history = []
     for k in range(cfg.updates):
         idx = torch.randint(len(obs_t), (cfg.batch_size,), generator=gen)
-        loss = (ac.policy(obs_t[idx])[0] - actions_t[idx]).pow(2).mean()
+        if vae is None:
+            loss = (ac.policy(obs_t[idx])[0] - actions_t[idx]).pow(2).mean()
+        else:
+            loss = vae.loss(ac.policy.normalizer(obs_t[idx]), actions_t[idx], cfg.vae_beta, gen)
         opt.zero_grad()
         loss.backward()
         opt.step()
         if k % 100 == 0:
             history.append(float(loss.detach()))
+    if vae is not None:
+        vae.fold_into(ac.policy.mean)
     return history
+
+
+class ActionVAE(nn.Module):
+    """VAE-BC's network: a beta-VAE from the (normalised) observation to the action, shaped as SAIL's state
+    predictor (encoder -> mean and log-variance of a 128-d latent -> decoder)."""
+
+    latent_dim: ClassVar[int] = 128
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: Sequence[int]):
+        super().__init__()
+        self.encoder = mlp(obs_dim, 2 * self.latent_dim, hidden)
+        self.decoder = mlp(self.latent_dim, act_dim, hidden[:2])
+
+    def loss(self, x: torch.Tensor, actions: torch.Tensor, beta: float, gen: torch.Generator) -> torch.Tensor:
+        mu, log_var = self.encoder(x).chunk(2, dim=-1)
+        log_var = log_var.clamp(-10.0, 5.0)
+        z = mu + torch.randn(mu.shape, generator=gen) * (0.5 * log_var).exp()
+        kl = 0.5 * (mu.pow(2) + log_var.exp() - 1.0 - log_var).mean(-1)  # per latent dimension, as f's
+        return (self.decoder(z) - actions).pow(2).mean() + beta * kl.mean()
+
+    @torch.no_grad()
+    def fold_into(self, mean: nn.Sequential) -> None:
+        """Write the inference path (the encoder's mean through the decoder) into `mean`, an MLP of hidden widths
+        (*encoder's, *decoder's): the latent mean's layer and the decoder's first are one linear map."""
+        enc = [m for m in self.encoder if isinstance(m, nn.Linear)]
+        dec = [m for m in self.decoder if isinstance(m, nn.Linear)]
+        out = [m for m in mean if isinstance(m, nn.Linear)]
+        head_w, head_b = enc[-1].weight[:self.latent_dim], enc[-1].bias[:self.latent_dim]
+        folded = [(m.weight, m.bias) for m in enc[:-1]]
+        folded.append((dec[0].weight @ head_w, dec[0].weight @ head_b + dec[0].bias))
+        folded += [(m.weight, m.bias) for m in dec[1:]]
+        if [w.shape for w, _ in folded] != [m.weight.shape for m in out]:
+            raise XmorphError("VAE-BC: the policy's widths do not match its encoder's and decoder's")
+        for layer, (w, b) in zip(out, folded):
+            layer.weight.copy_(w)
+            layer.bias.copy_(b)
 
 
 class BC(Algorithm):
@@ -107,7 +164,7 @@ class BC(Algorithm):
         try:
             demos = cfg.demonstrations(cfg.seed)
             torch.manual_seed(cfg.seed)  # the policy's initial weights too: a BC run gives one result
-            ac = ActorCritic(task.obs_dim, task.act_dim, hidden=cfg.hidden, cell_size=task.cell_size,
+            ac = ActorCritic(task.obs_dim, task.act_dim, hidden=cfg.policy_hidden, cell_size=task.cell_size,
                              goal_input=task.goal_input)
             for k, loss in enumerate(behavioural_cloning(demos, ac, cfg)):
                 self.run.log(k * 100, bc_loss=loss)
