@@ -1,0 +1,78 @@
+"""How fast a body's controller trains, in env steps per second, for this checkout and an earlier commit:
+
+    python -m benchmarks.controller_rate [--against REV] [--steps 81920] [--morphology ant] [--set FIELD=VALUE ...]
+
+Runs `xmorph controller train --morphology BODY --steps STEPS` (the open arena, from scratch, seed 0) into
+runs/controller-rate[-REV]/ (removed first), on REV's code (a temporary git worktree) and then on this checkout's
+with the `--set` fields, in one invocation, so that both see the same machine; reports each run's env steps per
+second of training and its phases (collection, PPO) from its last checkpoint, and their ratios. Writes
+benchmarks/results/controller_rate.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import torch
+
+from benchmarks.common import record_start, write_result
+
+ROOT = Path(__file__).resolve().parent.parent
+RUN = Path("runs") / "controller-rate"
+
+
+def train(run: Path, morphology: str, steps: int, settings: list[str], tree: Path = ROOT) -> dict:
+    """The controller's training on the code in `tree`; its env steps, seconds per phase and rate."""
+    shutil.rmtree(run, ignore_errors=True)
+    sets = [arg for s in settings for arg in ("--set", s)]
+    subprocess.run([sys.executable, "-m", "xmorph.cli", "controller", "train", "--morphology", morphology,
+                    "--steps", str(steps), "--runs-dir", str(run.parent.resolve()), "--name", run.name, *sets],
+                   check=True, env={**os.environ, "PYTHONPATH": str(tree)}, cwd=tree)
+    last = torch.load(run / "checkpoints" / "latest.pt", weights_only=False)
+    timings = {k: v for k, v in last["timings"].items() if not k.startswith("pretrain")}
+    seconds = sum(v for k, v in timings.items() if k != "collect_in_env")
+    return {"run_dir": str(run), "settings": settings, "env_steps": last["env_steps"], "seconds_per_phase": timings,
+            "train_seconds": seconds, "env_steps_per_second": last["env_steps"] / seconds}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--against", default=None, help="an earlier commit to train first")
+    parser.add_argument("--steps", type=int, default=81_920)
+    parser.add_argument("--morphology", default="ant")
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                        help="a ControllerConfig field for this checkout's run")
+    args = parser.parse_args()
+    record_start()
+    result: dict = {"morphology": args.morphology, "steps": args.steps}
+    if args.against:
+        with tempfile.TemporaryDirectory() as tmp:
+            tree = Path(tmp) / "against"
+            subprocess.run(["git", "worktree", "add", "--detach", str(tree), args.against], cwd=ROOT, check=True,
+                           capture_output=True)
+            try:
+                result["against"] = args.against
+                result["against_run"] = train(RUN.with_name(f"{RUN.name}-{args.against}"), args.morphology,
+                                              args.steps, [], tree)
+            finally:
+                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
+    result["run"] = train(RUN, args.morphology, args.steps, args.set)
+    line = f"this checkout: {result['run']['env_steps_per_second']:.0f} env steps/s"
+    if args.against:
+        before, after = result["against_run"], result["run"]
+        result["speedup"] = {"env_steps_per_second": after["env_steps_per_second"] / before["env_steps_per_second"],
+                             **{k: before["seconds_per_phase"][k] / after["seconds_per_phase"][k]
+                                for k in ("collect", "ppo")}}
+        line += f"; {args.against}: {before['env_steps_per_second']:.0f}; speedup {result['speedup']}"
+    path = write_result("controller_rate", result)
+    print(f"{line}\nwrote {path}")
+
+
+if __name__ == "__main__":
+    main()
