@@ -38,8 +38,9 @@ def test_vae_bc_acts_by_its_encoders_mean_folded_into_the_policy(monkeypatch):
     torch.manual_seed(0)
     env = xmorph.make_maze_env("point", "umaze")
     demos = collect_demonstrations(env, make_expert("point", env, noise=0.1, seed=0), 20, seed=0, progress=False)
-    cfg = BCConfig(updates=3000, hidden=(64, 64), vae_beta=0.001)
+    cfg = BCConfig(updates=1200, hidden=(64, 64), vae_beta=0.001)
     ac = ActorCritic(8, 2, hidden=cfg.policy_hidden, cell_size=1.0)
+    before = evaluate_policy(ac.policy.frozen_act(), env, episodes=20, progress=False).success_rate
     fitted = []
     real_fold = bc.ActionVAE.fold_into
     monkeypatch.setattr(bc.ActionVAE, "fold_into", lambda self, mean: (fitted.append(self), real_fold(self, mean)))
@@ -51,7 +52,7 @@ def test_vae_bc_acts_by_its_encoders_mean_folded_into_the_policy(monkeypatch):
         torch.testing.assert_close(ac.policy.mean(x), fitted[0].decoder(mu), rtol=1e-5, atol=1e-5)
     assert cfg.policy_hidden == (64, 64, 64, 64) and losses[-1] < 0.5 * losses[0]
     after = evaluate_policy(ac.policy.frozen_act(), env, episodes=20, progress=False).success_rate
-    assert after >= 0.6, after
+    assert before <= 0.2 and after >= 0.7, (before, after)
     with pytest.raises(Exception, match="vae_beta"):
         BCConfig(vae_beta=-1.0)
 
