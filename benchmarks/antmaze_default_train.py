@@ -25,15 +25,13 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import torch
 
-from benchmarks.common import RESULTS, env_step_rate, record_start, write_result
+from benchmarks.common import RESULTS, ROOT, checkout, env_step_rate, record_start, write_result
 
-ROOT = Path(__file__).resolve().parent.parent
 RUN = Path("runs") / "default-point-ant"
 
 
@@ -72,14 +70,8 @@ def main() -> None:
     bare_before = env_step_rate("ant", "umaze", steps=4096)
     before = None
     if args.against:
-        with tempfile.TemporaryDirectory() as tmp:
-            tree = Path(tmp) / "against"
-            subprocess.run(["git", "worktree", "add", "--detach", str(tree), args.against], cwd=ROOT, check=True,
-                           capture_output=True)
-            try:
-                before = train_and_evaluate(RUN.with_name(f"{RUN.name}-{args.against}"), tree)
-            finally:
-                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
+        with checkout(args.against) as tree:
+            before = train_and_evaluate(RUN.with_name(f"{RUN.name}-{args.against}"), tree)
     result = train_and_evaluate(RUN)
     bare_after = env_step_rate("ant", "umaze", steps=4096)
     bare = (bare_before + bare_after) / 2

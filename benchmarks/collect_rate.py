@@ -14,6 +14,7 @@ same machine load; the result has the medians of each and their ratios. Writes b
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import statistics
@@ -23,9 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import record_start, write_result
+from benchmarks.common import ROOT, checkout, record_start, write_result
 
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
@@ -106,21 +106,13 @@ def main() -> None:
     record_start()
     ours: list[dict] = []
     theirs: list[dict] = []
-    with tempfile.TemporaryDirectory() as tmp:
-        tree = Path(tmp) / "against"
-        if args.against:
-            subprocess.run(["git", "worktree", "add", "--detach", str(tree), args.against], cwd=ROOT, check=True,
-                           capture_output=True)
-        try:
-            for r in range(args.rounds):
-                if args.against:
-                    theirs.append(_child_round(tree, args.steps))
-                    print(f"round {r} {args.against}: {theirs[-1]}", flush=True)
-                ours.append(_child_round(ROOT, args.steps, tuple(args.envs)))
-                print(f"round {r} this checkout: {ours[-1]}", flush=True)
-        finally:
+    with checkout(args.against) if args.against else contextlib.nullcontext() as tree:
+        for r in range(args.rounds):
             if args.against:
-                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
+                theirs.append(_child_round(tree, args.steps))
+                print(f"round {r} {args.against}: {theirs[-1]}", flush=True)
+            ours.append(_child_round(ROOT, args.steps, tuple(args.envs)))
+            print(f"round {r} this checkout: {ours[-1]}", flush=True)
     result = {"steps": args.steps, "envs": args.envs, "rounds": {"this_checkout": ours, **({args.against: theirs} if theirs else {})},
               "median": _medians(ours)}
     if theirs:

@@ -16,14 +16,12 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import torch
 
-from benchmarks.common import record_start, write_result
+from benchmarks.common import ROOT, checkout, record_start, write_result
 
-ROOT = Path(__file__).resolve().parent.parent
 RUN = Path("runs") / "controller-rate"
 
 
@@ -52,16 +50,10 @@ def main() -> None:
     record_start()
     result: dict = {"morphology": args.morphology, "steps": args.steps}
     if args.against:
-        with tempfile.TemporaryDirectory() as tmp:
-            tree = Path(tmp) / "against"
-            subprocess.run(["git", "worktree", "add", "--detach", str(tree), args.against], cwd=ROOT, check=True,
-                           capture_output=True)
-            try:
-                result["against"] = args.against
-                result["against_run"] = train(RUN.with_name(f"{RUN.name}-{args.against}"), args.morphology,
-                                              args.steps, [], tree)
-            finally:
-                subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
+        with checkout(args.against) as tree:
+            result["against"] = args.against
+            result["against_run"] = train(RUN.with_name(f"{RUN.name}-{args.against}"), args.morphology, args.steps,
+                                          [], tree)
     result["run"] = train(RUN, args.morphology, args.steps, args.set)
     line = f"this checkout: {result['run']['env_steps_per_second']:.0f} env steps/s"
     if args.against:
