@@ -80,7 +80,7 @@ def main() -> None:
     path = write_result(args.result or f"variant_{args.imitator}_{config['maze']}_seed{args.seed}", {
         "imitator": args.imitator, "base": xmorph.get_morphology(args.imitator).base, "run_dir": str(run_dir),
         "note": args.note,
-        "controller_source": f"adapted from {controller['init_from']}" if controller.get("init_from")
+        "controller_source": f"adapted from {_in_repository(controller['init_from'])}" if controller.get("init_from")
         else "trained from scratch", "controller_run": str(controller_dir),
         "action_gain": gain,
         "gain_calibration": json.loads(calibration.read_text()) if calibration.is_file() else None,
@@ -90,6 +90,15 @@ def main() -> None:
         "init": init.to_dict(), "final": final.to_dict(), "config": config})
     print(f"{args.imitator}: adaptation {adapt_minutes:.1f} min, SAIL {sail_minutes:.1f} min; success init "
           f"{init.success_rate:.2f}, final {final.success_rate:.2f}; wrote {path}")
+
+
+
+def _in_repository(path: str) -> str:
+    """A path inside the checkout as relative to its root (the committed result does not name this machine's
+    folders)."""
+    root = Path(__file__).resolve().parent.parent
+    resolved = Path(path).resolve()
+    return str(resolved.relative_to(root)) if resolved.is_relative_to(root) else path
 
 
 if __name__ == "__main__":
