@@ -24,6 +24,7 @@ import json
 import os
 import re
 import time
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -99,7 +100,7 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     model = _model(cell)
     model.learn(run_dir=run_dir, resume=(run_dir / "config.yaml").is_file(), progress=False)
     cfg = model.config
-    task = make_task(getattr(cfg, "imitator", None) or cfg.morphology, cfg.maze)
+    task = make_task(_cell_body(cell.config), cfg.maze)
     result = {"name": cell.name, "method": cell.method, "variant": cell.variant, "config": cell.config}
     try:
         result["evaluation"] = task.evaluate(model.actor(), cell.eval_episodes)
@@ -357,9 +358,7 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[tuple[str, int], 
         combos = [dict(zip(grid, values)) for values in itertools.product(*grid.values())] if grid else [{}]
         for imitator, maze, method, combo, seed in itertools.product(g["imitators"], mazes, methods, combos,
                                                                       g["seeds"]):
-            # the body's field: `imitator` for the imitation methods, `morphology` for plain PPO and a controller
-            body_field = "imitator" if "imitator" in config_fields(method) else "morphology"
-            base: dict[str, Any] = {body_field: imitator, "seed": seed}
+            base: dict[str, Any] = {_body_field(method): imitator, "seed": seed}
             if g["demos"] == "expert":
                 expert = expert_body(imitator)
                 base.update(expert=expert, maze=None, demos=demos[(expert, _expert_demos(g))])
@@ -390,6 +389,17 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[tuple[str, int], 
 
 
 _DEFAULT = object()  # a group without `mazes`: the method's own maze
+
+
+def _body_field(method: str) -> str:
+    """The config field naming a cell's body: `imitator` for the imitation methods, `morphology` for plain PPO
+    and a controller."""
+    return "imitator" if "imitator" in config_fields(method) else "morphology"
+
+
+def _cell_body(config: Mapping[str, Any]) -> str:
+    """The body a cell trains, from its config (whichever field its method names it by)."""
+    return config.get("imitator") or config["morphology"]
 
 
 def _expert_demos(group: dict[str, Any]) -> int:
@@ -571,8 +581,7 @@ def cells_table(results: list[dict[str, Any]]) -> tuple[str, dict]:
     env steps and minutes of training."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in results:
-        body = r["config"].get("imitator") or r["config"]["morphology"]  # plain PPO's and a controller's field
-        groups.setdefault((body, r["config"].get("maze") or "-", _method_label(r)), []).append(r)
+        groups.setdefault((_cell_body(r["config"]), r["config"].get("maze") or "-", _method_label(r)), []).append(r)
     rows = []
     for (imitator, maze, method), cells in sorted(groups.items()):
         metric = "success_rate" if "success_rate" in cells[0]["evaluation"] else "mean_return"

@@ -22,7 +22,7 @@ from xmorph.config import ConfigError
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.rl.algorithm import Algorithm
-from xmorph.rl.nets import as_tensor, mlp
+from xmorph.rl.nets import as_tensor, gaussian_latent, mlp
 from xmorph.rl.policy import policy_entry
 from xmorph.rl.ppo import ActorCritic
 from xmorph.runs import Run, default_run_name
@@ -108,10 +108,7 @@ class ActionVAE(nn.Module):
         self.decoder = mlp(self.latent_dim, act_dim, hidden[:2])
 
     def loss(self, x: torch.Tensor, actions: torch.Tensor, beta: float, gen: torch.Generator) -> torch.Tensor:
-        mu, log_var = self.encoder(x).chunk(2, dim=-1)
-        log_var = log_var.clamp(-10.0, 5.0)
-        z = mu + torch.randn(mu.shape, generator=gen) * (0.5 * log_var).exp()
-        kl = 0.5 * (mu.pow(2) + log_var.exp() - 1.0 - log_var).mean(-1)  # per latent dimension, as f's
+        z, kl = gaussian_latent(self.encoder(x), generator=gen)
         return (self.decoder(z) - actions).pow(2).mean() + beta * kl.mean()
 
     @torch.no_grad()

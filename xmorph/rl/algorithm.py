@@ -210,6 +210,7 @@ class OnPolicyAlgorithm(Algorithm):
         self.env_steps = 0
         self.timings: dict[str, float] = {}
         self._built = False
+        self._collect_envs: list | None = None
 
     # ---- hooks (see the module docstring) ------------------------------------------------------------------
     def _setup(self) -> None:
@@ -241,7 +242,7 @@ class OnPolicyAlgorithm(Algorithm):
     @property
     def collect_envs(self) -> list:
         """`num_envs` envs to collect in: `self.env` and copies made by `_make_env`, once."""
-        if getattr(self, "_collect_envs", None) is None:
+        if self._collect_envs is None:
             self._collect_envs = [self.env] + [self._make_env() for _ in range(self.config.num_envs - 1)]
         return self._collect_envs
 

@@ -1,4 +1,4 @@
-"""Small shared network pieces: MLPs, a frozen state normaliser."""
+"""Small shared network pieces: MLPs, a frozen state normaliser, a beta-VAE's latent."""
 
 from __future__ import annotations
 
@@ -7,6 +7,21 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 from torch import nn
+
+
+def gaussian_latent(encoded: torch.Tensor, sample: bool = True,
+                    generator: torch.Generator | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """A VAE encoder's output split into the mean and (clamped) log-variance of a diagonal Gaussian: the latent
+    (drawn, or the mean) and the KL to N(0, I) per sample, averaged over latent dimensions as the authors do (the
+    beta values of the paper's ablation are on this scale, not on the sum over dimensions)."""
+    mu, log_var = encoded.chunk(2, dim=-1)
+    log_var = log_var.clamp(-10.0, 5.0)
+    if sample:
+        noise = torch.randn_like(mu) if generator is None else torch.randn(mu.shape, generator=generator)
+        z = mu + noise * (0.5 * log_var).exp()
+    else:
+        z = mu
+    return z, 0.5 * (mu.pow(2) + log_var.exp() - 1.0 - log_var).mean(-1)
 
 
 def mlp(in_dim: int, out_dim: int, hidden: Sequence[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:

@@ -27,7 +27,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from xmorph.rl.nets import Normalizer, as_tensor, minibatches, mlp, numpy_mlp, numpy_normalizer
+from xmorph.rl.nets import Normalizer, as_tensor, gaussian_latent, minibatches, mlp, numpy_mlp, numpy_normalizer
 
 
 def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -82,12 +82,7 @@ class StatePredictor(nn.Module):
             x = torch.cat([x, self.context_norm(context)], dim=-1)
         if self.kind == "mlp":
             return self.net(x), torch.zeros(x.shape[0])
-        mu, log_var = self.encoder(x).chunk(2, dim=-1)
-        log_var = log_var.clamp(-10.0, 5.0)
-        z = mu + torch.randn_like(mu) * (0.5 * log_var).exp() if sample else mu
-        # KL averaged over latent dimensions, as the authors do: the beta values of the paper's ablation
-        # (0.005-0.2) are on this scale, not on the sum over 128 dimensions.
-        kl = 0.5 * (mu.pow(2) + log_var.exp() - 1.0 - log_var).mean(-1)
+        z, kl = gaussian_latent(self.encoder(x), sample)
         return self.decoder(z), kl
 
     def _target(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
