@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import xmorph
+from xmorph.bodies import BodyEnv
 from xmorph.errors import SpecError, XmorphError
 from xmorph.morphology import MJCFCompileError, Morphology, get_morphology, load_morphology_dir
 
@@ -199,10 +200,23 @@ def test_the_rover_drives_and_turns_in_a_maze():
     for _ in range(20):
         obs, _, terminated, _, _ = env.step(np.array([1.0, 1.0]))
     moved = obs["achieved_goal"] - start
-    assert np.linalg.norm(moved) > 0.5 and not terminated and 0.03 < obs["observation"][2] < 0.1
-    quat = obs["observation"][3:7].copy()
+    assert np.linalg.norm(moved) > 0.5 and not terminated and 0.03 < obs["observation"][0] < 0.1
+    quat = obs["observation"][1:5].copy()
     here = obs["achieved_goal"].copy()
     for _ in range(10):
         obs, *_ = env.step(np.array([1.0, -1.0]))
-    assert np.linalg.norm(obs["achieved_goal"] - here) < 0.2 and abs(np.dot(quat, obs["observation"][3:7])) < 0.95
+    assert np.linalg.norm(obs["achieved_goal"] - here) < 0.2 and abs(np.dot(quat, obs["observation"][1:5])) < 0.95
     env.close()
+
+
+def test_unobserved_joints_leave_the_observation():
+    """The rover's observation holds neither its x, y (dropped as AntMaze drops them) nor its wheel angles
+    (`unobserved_joints`): z and the quaternion, then all 8 velocities. A name that is no hinge is an error."""
+    env = xmorph.make_maze_env("rover", "umaze")
+    obs, _ = env.reset(seed=0)
+    body = env.unwrapped.body_env
+    assert obs["observation"].shape == (5 + body.model.nv,) and body.model.nq == 9
+    np.testing.assert_allclose(obs["observation"][:5], body.data.qpos[2:7])
+    env.close()
+    with pytest.raises(XmorphError, match="'root' is not a hinge or slide joint"):
+        BodyEnv(str(xmorph.get_morphology("rover").mjcf_path()), unobserved_joints=("root",))

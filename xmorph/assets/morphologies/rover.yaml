@@ -5,8 +5,11 @@ name: rover
 description: Differential-drive rover (two driven wheels, a caster; wheel-speed control, 20 Hz).
 mjcf: rover/rover.xml
 frame_skip: 5            # 0.01 s x 5: 20 Hz control, as the ant
+env_kwargs:
+  unobserved_joints: [left_wheel, right_wheel]   # wheel angles grow with the distance driven: not state
 goal:
-  index: [0, 1]          # observation = qpos (x, y, z, quaternion, two wheel angles) + qvel
+  index: [0, 1]          # observation = qpos (x, y, z, quaternion) + qvel
+  in_observation: false  # x, y are dropped, as AntMaze does: the controller works the same anywhere
 maze:
   cell_size: 1.0         # metres per maze cell, as the point's: a rover crosses one in about a second
   wall_height: 0.3
