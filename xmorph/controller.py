@@ -39,6 +39,7 @@ from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig, fit_inputs_on
 from xmorph.rl.policy import GaussianMLPPolicy, load_policy_module, save_policy
 from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig
 from xmorph.rl.rollout import Rollout
+from xmorph.rl.nets import adam
 
 
 class SubgoalTask(gym.Wrapper):
@@ -356,7 +357,7 @@ class GoalController(OnPolicyAlgorithm):
             else None
         if gain is not None:
             self.ac.policy.with_gain(gain)
-        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 
     def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:

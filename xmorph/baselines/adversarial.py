@@ -24,7 +24,7 @@ from torch.nn import functional as F
 from xmorph.baselines.bc import BCConfig, behavioural_cloning
 from xmorph.errors import XmorphError
 from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig
-from xmorph.rl.nets import Normalizer, as_tensor
+from xmorph.rl.nets import Normalizer, adam, as_tensor
 from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig
 from xmorph.rl.rollout import Rollout, absorb_failures, collect
 from xmorph.runs import Stateful
@@ -87,9 +87,9 @@ class AdversarialImitation(OnPolicyAlgorithm):
                               init_log_std=cfg.init_log_std, goal_input=self.task.goal_input)
         self.disc = self._discriminator()
         self.disc.state_norm.fit(self.expert["s"])
-        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, cfg.ppo.average_decay)
-        self.disc_optimizer = torch.optim.Adam(self.disc.parameters(), lr=cfg.disc_lr)
+        self.disc_optimizer = adam(self.disc.parameters(), lr=cfg.disc_lr)
 
     def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:
         return [("bc" if self.config.bc_init else "inputs", self._fit_inputs_and_clone)]

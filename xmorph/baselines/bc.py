@@ -22,7 +22,7 @@ from xmorph.config import ConfigError
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.rl.algorithm import Algorithm
-from xmorph.rl.nets import as_tensor, gaussian_latent, mlp
+from xmorph.rl.nets import adam, as_tensor, gaussian_latent, mlp
 from xmorph.rl.policy import policy_entry
 from xmorph.rl.ppo import ActorCritic
 from xmorph.runs import Run, default_run_name
@@ -78,7 +78,7 @@ def behavioural_cloning(demos: Sequence[Trajectory], ac: ActorCritic, cfg: BCCon
     gen = torch.Generator().manual_seed(cfg.seed)
     vae = None if cfg.vae_beta is None else ActionVAE(obs.shape[1], actions.shape[1], cfg.hidden)
     fitted = ac.policy.mean if vae is None else vae
-    opt = torch.optim.Adam(fitted.parameters(), lr=cfg.lr)
+    opt = adam(fitted.parameters(), lr=cfg.lr)
     history = []
     for k in range(cfg.updates):
         idx = torch.randint(len(obs_t), (cfg.batch_size,), generator=gen)

@@ -21,6 +21,7 @@ from xmorph.goals import flatten_goal_obs
 from xmorph.registration import make_maze_env
 from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig, fit_inputs_on_random_policy
 from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig
+from xmorph.rl.nets import adam
 
 
 @dataclass
@@ -63,7 +64,7 @@ class PPO(OnPolicyAlgorithm):
         obs_dim = self.env.observation_space["observation"].shape[0] + 4
         self.ac = ActorCritic(obs_dim, self.env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
                               init_log_std=cfg.init_log_std)
-        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 
     def _pretrain_stages(self) -> list[tuple[str, Callable[[], None]]]:

@@ -1,4 +1,4 @@
-"""Small shared network pieces: MLPs, a frozen state normaliser, a beta-VAE's latent."""
+"""Small shared network pieces: MLPs, their optimiser, a frozen state normaliser, a beta-VAE's latent."""
 
 from __future__ import annotations
 
@@ -32,6 +32,12 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int], activation: type[nn.Mo
         last = width
     layers.append(nn.Linear(last, out_dim))
     return nn.Sequential(*layers)
+
+
+def adam(params, lr: float, **kwargs) -> torch.optim.Adam:
+    """Adam with its fused kernel: on networks this small the default (one kernel per tensor group) costs
+    nearly four times as much per step, a tenth of a PPO update."""
+    return torch.optim.Adam(params, lr=lr, fused=True, **kwargs)
 
 
 class Normalizer(nn.Module):

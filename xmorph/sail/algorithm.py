@@ -36,7 +36,7 @@ from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
 from xmorph.morphology import get_morphology
 from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig
-from xmorph.rl.nets import as_tensor
+from xmorph.rl.nets import adam, as_tensor
 from xmorph.rl.policy import load_policy_module, save_policy
 from xmorph.rl.ppo import ActorCritic, PolicyAverage, PPOConfig
 from xmorph.rl.rollout import Rollout, absorb_failures, collect
@@ -281,7 +281,7 @@ class SAIL(OnPolicyAlgorithm):
                   if cfg.policy == "subgoal" else None)
         self.ac = ActorCritic(self.task.obs_dim, self.task.act_dim, hidden=cfg.hidden, cell_size=self.task.cell_size,
                               init_log_std=float(np.log(cfg.sigma)), goal_input=self.task.goal_input, policy=policy)
-        self.optimizer = torch.optim.Adam(self.ac.parameters(), lr=cfg.ppo.lr)
+        self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, cfg.ppo.average_decay)
 
     def _controller(self) -> str:
@@ -376,7 +376,7 @@ class SAIL(OnPolicyAlgorithm):
         else:  # another body's demonstrations cannot be observed by this policy: use the imitator's own states
             obs, states = self._explored_obs, self._explored_states
         self.ac.policy.normalizer.fit(obs)
-        opt = torch.optim.Adam(self.ac.policy.mean.parameters(), lr=cfg.pretrain_lr)
+        opt = adam(self.ac.policy.mean.parameters(), lr=cfg.pretrain_lr)
         gen = torch.Generator().manual_seed(cfg.seed)
         self._fit_policy_to_prior(obs, states, opt, gen)
         rng = np.random.default_rng([cfg.seed, 3])

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from xmorph.rl.nets import Normalizer, as_tensor, mlp
+from xmorph.rl.nets import Normalizer, adam, as_tensor, mlp
 
 
 class WassersteinCritic(nn.Module):
@@ -28,7 +28,7 @@ class WassersteinCritic(nn.Module):
         self.normalizer = Normalizer(state_dim)
         self.phi = mlp(state_dim, 1, hidden)
         self.gp_weight, self.reward_scale = gp_weight, reward_scale
-        self.optimizer = torch.optim.Adam(self.phi.parameters(), lr=lr, betas=(0.5, 0.99))
+        self.optimizer = adam(self.phi.parameters(), lr=lr, betas=(0.5, 0.99))
         self.register_buffer("expert_mean", torch.zeros(()))
 
     def forward(self, states: torch.Tensor) -> torch.Tensor:

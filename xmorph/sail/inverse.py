@@ -20,7 +20,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from xmorph.goals import aim_through
-from xmorph.rl.nets import Normalizer, as_tensor
+from xmorph.rl.nets import Normalizer, adam, as_tensor
 from xmorph.sail.spaces import StateSpace
 
 
@@ -81,7 +81,7 @@ class _LearnsFromReplay(nn.Module):
 
     def _setup_replay(self, state_dim: int, target_dim: int, act_dim: int, capacity: int, lr: float) -> None:
         self.replay = TransitionReplay(state_dim, target_dim, act_dim, capacity)
-        self.optimizer = torch.optim.Adam(self.parameters(), lr=lr)
+        self.optimizer = adam(self.parameters(), lr=lr)
 
     def add(self, states: np.ndarray, targets: np.ndarray, actions: np.ndarray) -> None:
         self.replay.add(states, targets, actions)

@@ -27,7 +27,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from xmorph.rl.nets import Normalizer, as_tensor, gaussian_latent, minibatches, mlp, numpy_mlp, numpy_normalizer
+from xmorph.rl.nets import Normalizer, adam, as_tensor, gaussian_latent, minibatches, mlp, numpy_mlp, numpy_normalizer
 
 
 def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -157,7 +157,7 @@ class StatePredictor(nn.Module):
                 self.delta_norm.fit(self.normalizer(s_next) - self.normalizer(s), min_std=1e-4)
         gen = torch.Generator().manual_seed(seed)
         torch.manual_seed(seed)
-        opt = torch.optim.Adam(self.parameters(), lr=lr)
+        opt = adam(self.parameters(), lr=lr)
         history = []
         for _ in range(epochs):
             total = 0.0
