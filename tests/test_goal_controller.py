@@ -51,7 +51,14 @@ def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
     import json
 
     info = json.loads((tmp_path / "shipped" / "controller.json").read_text())
-    assert info["trained_env_steps"] == 1024 and "reach_accuracy" in info
+    assert info["trained_env_steps"] == 1024 and "reach_accuracy" in info and info["train_seconds"] > 0
+    # path following shipped next keeps the reach accuracy measured of the same checkpoint
+    code, _, err = cli("controller", "evaluate", str(tmp_path / "c"), "--walks", "--episodes", "1", "--steps", "5",
+                       "--ship", str(tmp_path / "shipped"))
+    assert code == 0, err
+    both = json.loads((tmp_path / "shipped" / "controller.json").read_text())
+    assert both["reach_accuracy"] == info["reach_accuracy"] and both["path_following"]["steps"] == 5
+    assert "--walks" in both["path_following"]["measured_by"]
 
 
 def test_aim_through_pushes_close_subgoals_out_and_leaves_far_ones():

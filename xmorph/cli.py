@@ -526,12 +526,15 @@ def cmd_controller(args: argparse.Namespace) -> int:
     print(yaml.safe_dump(result, sort_keys=False).rstrip())
     if args.ship:
         blob = torch.load(path, map_location="cpu", weights_only=False)
+        result["measured_by"] = (f"xmorph controller evaluate {args.path} --episodes {args.episodes} {measured}"
+                                 + (f" --maze {args.maze}" if args.maze else "")
+                                 + (f" --gain {args.gain}" if args.gain is not None else ""))
         info = {"path_following" if args.walks else "reach_accuracy": result,
                 "trained_env_steps": blob.get("env_steps"), "source": str(path), "made_by": _controller_command(cfg),
-                "action_gain": policy.action_gain,
-                "measured_by": f"xmorph controller evaluate {args.path} --episodes {args.episodes} {measured}"
-                               + (f" --maze {args.maze}" if args.maze else "")
-                               + (f" --gain {args.gain}" if args.gain is not None else "")}
+                "action_gain": policy.action_gain}
+        if run_dir is not None:
+            rows = Run(run_dir, resume=True, tensorboard=False).metrics()
+            info["train_seconds"] = float(sum(row.get("iteration_seconds", 0.0) for row in rows))
         out = ship(policy, cfg, args.ship, info)
         print(f"wrote {out} and {Path(args.ship) / 'controller.json'}")
     return 0

@@ -459,8 +459,13 @@ def _action_gain(path: str | Path) -> float:
 
 
 def ship(policy: GaussianMLPPolicy, cfg: ControllerConfig, folder: str | Path, info: dict[str, Any]) -> Path:
-    """Write the controller beside its morphology: controller.pt and controller.json (how it was made)."""
+    """Write the controller beside its morphology: controller.pt and controller.json (how it was made, what was
+    measured). Measurements already shipped of the same checkpoint are kept (reach accuracy, then path following)."""
     folder = Path(folder)
     path = save_policy(policy, folder / "controller.pt", config=cfg.to_dict())
-    (folder / "controller.json").write_text(json.dumps({"config": cfg.to_dict(), **info}, indent=2) + "\n")
+    record = folder / "controller.json"
+    shipped = json.loads(record.read_text()) if record.is_file() else {}
+    kept = {k: v for k, v in shipped.items() if k in ("reach_accuracy", "path_following")
+            and shipped.get("source") == info.get("source") and shipped.get("action_gain") == info.get("action_gain")}
+    record.write_text(json.dumps({"config": cfg.to_dict(), **kept, **info}, indent=2) + "\n")
     return path
