@@ -10,7 +10,7 @@ from xmorph.sail.inverse import InverseDynamics, transitions
 from xmorph.rl.ppo import gae, gaussian_kl, gaussian_log_prob
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
-from xmorph.sail.vae import StatePredictor
+from xmorph.sail.vae import StatePredictor, lookahead_pairs
 
 
 def _linear_sequences(n_seq=40, length=60, seed=0):
@@ -48,6 +48,25 @@ def test_lookahead_predicts_k_steps():
     s = torch.as_tensor(seqs[0][:30])
     truth = s.numpy() @ np.linalg.matrix_power(A, 5).T
     assert np.abs(f(s).numpy() - truth).mean() < 0.05
+
+
+def test_past_a_demonstrations_end_the_target_is_its_goal():
+    """A demonstration ends as it enters the goal region: k steps from its end, the lookahead target is the
+    goal (given), not the last state, so f does not learn to stop short of the goal."""
+    path = np.stack([np.arange(6.0), np.zeros(6)], axis=1)
+    goal = np.array([6.5, 0.0])
+    _, staying = lookahead_pairs([path], 3)
+    _, to_goal = lookahead_pairs([path], 3, goals=[goal])
+    np.testing.assert_array_equal(staying[:, 0], [3, 4, 5, 5, 5, 5])
+    np.testing.assert_array_equal(to_goal[:, 0], [3, 4, 5, 6.5, 6.5, 6.5])
+    np.testing.assert_array_equal(path[:, 0], np.arange(6.0))  # the demonstration itself is untouched
+    # a goal-space f (context = the goal) is fitted on those targets: near the end it heads for the goal
+    f = StatePredictor(2, kind="mlp", hidden=32, lookahead=3, context_dim=2)
+    rng = np.random.default_rng(0)
+    paths = [np.stack([np.linspace(0, 5, 20), np.full(20, y)], axis=1) for y in rng.uniform(-1, 1, 20)]
+    f.fit(paths, epochs=150, contexts=[np.repeat([[5.5, p[0, 1]]], 20, 0) for p in paths], seed=0)
+    end = torch.tensor([[5.0, 0.0]])
+    assert float(f(end, torch.tensor([[5.5, 0.0]]))[0, 0]) > 5.2  # on towards the goal, not staying at 5
 
 
 def _point_transitions(steps, seed):

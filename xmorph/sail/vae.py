@@ -30,13 +30,19 @@ from torch.nn import functional as F
 from xmorph.rl.nets import Normalizer, adam, as_tensor, gaussian_latent, minibatches, mlp, numpy_mlp, numpy_normalizer
 
 
-def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
-    """(s_t, s_{t+k}) over each trajectory; near the end the target is the last state (stay at the goal)."""
+def lookahead_pairs(trajectories: Sequence[np.ndarray], k: int,
+                    goals: Sequence[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(s_t, s_{t+k}) over each trajectory. Past its end the target is the last state (stay there) or, given
+    each trajectory's goal in the same space, the goal: a demonstration ends as it enters the goal region, and
+    staying targets would teach f to stop short of it, up to k steps' walk away from the goal."""
     xs, ys = [], []
-    for states in trajectories:
+    for i, states in enumerate(trajectories):
         t = np.arange(len(states))
+        target = states[np.minimum(t + k, len(states) - 1)]
+        if goals is not None:
+            target[t + k > len(states) - 1] = goals[i]
         xs.append(states)
-        ys.append(states[np.minimum(t + k, len(states) - 1)])
+        ys.append(target)
     return np.concatenate(xs), np.concatenate(ys)
 
 
@@ -146,9 +152,11 @@ class StatePredictor(nn.Module):
             seed: int = 0, normalize: bool = True, contexts: Sequence[np.ndarray] | None = None) -> list[float]:
         """Train on expert state sequences (with the goal of each state, if goal-conditioned); returns the loss
         per epoch."""
-        s, s_next = lookahead_pairs(trajectories, self.lookahead)
-        s, s_next = as_tensor(s), as_tensor(s_next)
-        c = as_tensor(_contexts(contexts if self.context_dim else None, trajectories))
+        c = _contexts(contexts if self.context_dim else None, trajectories)
+        goal_in_state_space = self.context_dim == self.kwargs["state_dim"]  # a goal-space f's context: the goal
+        ends = [goal[-1] for goal in contexts] if goal_in_state_space else None
+        s, s_next = lookahead_pairs(trajectories, self.lookahead, ends)
+        s, s_next, c = as_tensor(s), as_tensor(s_next), as_tensor(c)
         if normalize:
             self.normalizer.fit(np.concatenate(list(trajectories)))
             if self.context_dim:
