@@ -350,7 +350,7 @@ class GoalController(OnPolicyAlgorithm):
         cell = self.env.cell
         obs_dim = self.env.observation_space["observation"].shape[0] + 2
         self.ac = ActorCritic(obs_dim, self.env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
-                              init_log_std=cfg.init_log_std, goal_input="relative")
+                              init_log_std=cfg.init_log_std, goal_input="relative", value_hidden=cfg.value_hidden)
         self.inputs = lambda obs: relative_goal_obs(obs, cell)
         # the gain is no weight: a resumed run gets it here, not from its checkpoint
         gain = cfg.action_gain if cfg.action_gain is not None else _action_gain(cfg.init_from) if cfg.init_from \

@@ -84,7 +84,8 @@ class AdversarialImitation(OnPolicyAlgorithm):
         # what the policy saw at those states (the ant's states leave out the contact forces it observes)
         self.expert_inputs = as_tensor(np.concatenate([d.policy_inputs()[:-1] for d in self.demos]))
         self.ac = ActorCritic(self.task.obs_dim, self.task.act_dim, hidden=cfg.hidden, cell_size=self.task.cell_size,
-                              init_log_std=cfg.init_log_std, goal_input=self.task.goal_input)
+                              init_log_std=cfg.init_log_std, goal_input=self.task.goal_input,
+                              value_hidden=cfg.value_hidden)
         self.disc = self._discriminator()
         self.disc.state_norm.fit(self.expert["s"])
         self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)

@@ -63,7 +63,7 @@ class PPO(OnPolicyAlgorithm):
         self.inputs = lambda obs: flatten_goal_obs(obs, cell)
         obs_dim = self.env.observation_space["observation"].shape[0] + 4
         self.ac = ActorCritic(obs_dim, self.env.action_space.shape[0], hidden=cfg.hidden, cell_size=cell,
-                              init_log_std=cfg.init_log_std)
+                              init_log_std=cfg.init_log_std, value_hidden=cfg.value_hidden)
         self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, 0.0)
 

@@ -71,6 +71,8 @@ class OnPolicyConfig(Config):
     """Iterations at the start in which only the value network learns."""
     hidden: tuple[int, ...] = (256, 256, 256)
     """Widths of the policy's and the value network's hidden layers."""
+    value_hidden: tuple[int, ...] | None = None
+    """Widths of the value network's hidden layers, if not `hidden`'s."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO's settings, the KL prior's weight among them."""
     eval_every: int = 10

@@ -99,12 +99,12 @@ class ActorCritic(nn.Module):
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...] = (256, 256, 256), cell_size: float = 1.0,
                  init_log_std: float = float(np.log(0.1)), goal_input: str = "absolute",
-                 policy: nn.Module | None = None):
+                 policy: nn.Module | None = None, value_hidden: tuple[int, ...] | None = None):
         super().__init__()
         self.policy = policy if policy is not None else GaussianMLPPolicy(
             obs_dim, act_dim, hidden=hidden, cell_size=cell_size, init_log_std=init_log_std, activation="relu",
             goal_input=goal_input)
-        self.value = mlp(obs_dim, 1, hidden)
+        self.value = mlp(obs_dim, 1, hidden if value_hidden is None else value_hidden)
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:
         return self.value(self.policy.normalizer(obs)).squeeze(-1)

@@ -280,7 +280,8 @@ class SAIL(OnPolicyAlgorithm):
                                            cfg.min_subgoal_cells)
                   if cfg.policy == "subgoal" else None)
         self.ac = ActorCritic(self.task.obs_dim, self.task.act_dim, hidden=cfg.hidden, cell_size=self.task.cell_size,
-                              init_log_std=float(np.log(cfg.sigma)), goal_input=self.task.goal_input, policy=policy)
+                              init_log_std=float(np.log(cfg.sigma)), goal_input=self.task.goal_input, policy=policy,
+                              value_hidden=cfg.value_hidden)
         self.optimizer = adam(self.ac.parameters(), lr=cfg.ppo.lr)
         self.deployed = PolicyAverage(self.ac.policy, cfg.ppo.average_decay)
 
