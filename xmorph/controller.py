@@ -325,7 +325,7 @@ def path_following(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: i
                 break
         speeds.append(env.progress / walked)
     env.close()
-    return {"fall_rate": falls / episodes, "cells_per_step": float(np.mean(speeds)), "steps": steps,
+    return {"fall_rate": falls / episodes, "cells_per_step": float(np.mean(speeds)), "walks": episodes, "steps": steps,
             "ahead_cells": ahead, "turn_max": cfg.turn_max, "maze": cfg.maze}
 
 
