@@ -354,7 +354,8 @@ def headline() -> tuple[str, dict]:
              f"| dynamics mismatch, SAIL at 300k steps, % of the expert's return (paper's % in brackets) | "
              f"{percents('ant')}; {percents('swimmer')}; above BC, GAIL and AIRL on {beats} of {len(checks)} bodies "
              "| [mismatch](docs/experiments/mismatch.md) |",
-             _mazes_line(mazes()[1]["rows"]), _variants_line(variants()[1]["rows"]), _standard_line(standard()[1])]
+             _mazes_line(mazes()[1]["rows"]), _variants_line(variants()[1]["rows"]), _rover_line(rover()[1]),
+             _speed_line(), _standard_line(standard()[1])]
     return "\n".join(lines) + "\n", {"antmaze_sail": sail, "mismatch_targets": list(checks.values())}
 
 
@@ -375,6 +376,29 @@ def _variants_line(rows: list[dict]) -> str:
                       if not r["note"])
     return (f"| a variant of the ant with no controller of its own, U-maze, end to end (controller adapted, then "
             f"SAIL's 100 iterations), success over 100 episodes | {shown} | {details} |")
+
+
+def _rover_line(data: dict) -> str:
+    details = "[a robot of another kind](docs/experiments/antmaze.md#a-robot-of-another-kind-the-rover)"
+    if not data.get("rows"):
+        return f"| point -> rover (its own MJCF and controller) | not measured yet | {details} |"
+    shown = "; ".join(f"{r['maze']} {r['mean']:.2f} (init {r['init_mean']:.2f})" for r in data["rows"])
+    minutes = data["controller"]["train_seconds"] / 60
+    return (f"| point -> rover, a wheeled robot with its own MJCF and a controller trained from scratch "
+            f"({minutes:.0f} min), the default command, success over 100 episodes | {shown} | {details} |")
+
+
+def _speed_line() -> str:
+    details = "[antmaze](docs/experiments/antmaze.md)"
+    if not (RESULTS / "antmaze_default_train.json").is_file():
+        return f"| the default main job's training time | not measured yet | {details} |"
+    run = _load("antmaze_default_train")
+    before = run.get("against_run", {})
+    shown = f"{run['train_wall_seconds']:.0f} s, {run['evaluation']['successes']}/100 episodes"
+    if before:
+        shown += (f" (at {run['against']}: {before['train_wall_seconds']:.0f} s, "
+                  f"{before['evaluation']['successes']}/100; {run['speedup']['train']:.1f}x)")
+    return f"| the default main job (point -> ant, U-maze), training time on 2 CPU cores | {shown} | {details} |"
 
 
 def _standard_line(data: dict) -> str:
