@@ -80,3 +80,16 @@ def test_a_time_limit_too_short_for_the_body_is_warned_once(recwarn):
     evaluate_policy(make_expert("point", env, seed=0), env, episodes=3, progress=False)
     evaluate_policy(RandomPolicy(env.action_space, seed=0), env, episodes=3, progress=False)
     assert not [str(w.message) for w in recwarn if "time limit" in str(w.message)]
+
+
+def test_episodes_on_two_envs_at_once_are_those_on_one():
+    """Parallel evaluation runs episode k (seed 10 000 + k) on whichever env is free: every trajectory, and so
+    the summary, is the one env's, in the same order."""
+    policy = Actor(GaussianMLPPolicy(obs_dim=31, act_dim=8, hidden=(32, 32), cell_size=4.0, activation="relu"))
+    one = evaluate_policy(policy, xmorph.make_maze_env("ant", "umaze"), episodes=4, progress=False)
+    two = evaluate_policy(policy, [xmorph.make_maze_env("ant", "umaze") for _ in range(2)], episodes=4,
+                          progress=False)
+    assert two.to_dict() == one.to_dict() and len(two.trajectories) == 4
+    for a, b in zip(one.trajectories, two.trajectories):
+        np.testing.assert_array_equal(a.states, b.states)
+        np.testing.assert_array_equal(a.actions, b.actions)

@@ -399,7 +399,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     else:
         safe = args.policy.replace(":", "-").replace("/", "-")
         out = Run(Path(RUNS_DIR) / default_run_name("eval", safe, morphology, maze), config)
-    result = evaluate_policy(policy, env, episodes=args.episodes, seed=args.seed)
+    # a trained network acts on any copy of the env: two run episodes side by side (a scripted expert may not)
+    envs = [env, xmorph.make_maze_env(morphology, maze)] if isinstance(policy, Actor) else [env]
+    result = evaluate_policy(policy, envs, episodes=args.episodes, seed=args.seed)
     success_radius = env.unwrapped.success_radius
     report = {**config, **result.to_dict()}
     out.write_json("evaluation.json", report)
@@ -414,7 +416,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                                 title=f"{Path(args.policy).name}: {morphology} in {maze}, {result.successes}/"
                                       f"{result.episodes} reached the goal (95% CI {result.success_ci95[0]:.2f}-"
                                       f"{result.success_ci95[1]:.2f})", success_radius=success_radius)
-    env.close()
+    for each in envs:
+        each.close()
     out.close()
     print(result.summary())
     print(f"wrote {out.path / 'evaluation.json'} and {picture}")

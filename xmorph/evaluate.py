@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import math
 import os
+import queue
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -61,20 +63,24 @@ class EvalResult:
                 f"steps to goal {steps}  flipped {self.flip_rate:.3f}")
 
 
-def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: gym.Env, episodes: int = 100,
-                    seed: int = 10_000, progress: bool = True, keep_trajectories: bool = True) -> EvalResult:
+def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: gym.Env | Sequence[gym.Env],
+                    episodes: int = 100, seed: int = 10_000, progress: bool = True,
+                    keep_trajectories: bool = True) -> EvalResult:
     """Run `episodes` episodes seeded ``seed, seed+1, ...`` and summarise them.
 
     Evaluation seeds default to 10 000 and up so that they do not coincide with demonstration seeds (0 and up).
-    `policy` is ``policy(obs) -> action``, or a model (`xmorph.SAIL`, ...) whose deployed policy is run.
+    `policy` is ``policy(obs) -> action``, or a model (`xmorph.SAIL`, ...) whose deployed policy is run. Given
+    several copies of the env, episodes run in parallel threads, one env each (MuJoCo releases the GIL while it
+    simulates); an episode depends only on its seed, so the result is the same as with one env.
     """
     if hasattr(policy, "actor"):  # a model: act on frozen weights
         policy = policy.actor()
+    envs = list(env) if isinstance(env, Sequence) else [env]
     trajectories: list[Trajectory] = []
     returns, lengths, to_goal, cell, flips = [], [], [], [], []
     trajectories_seen: list[Trajectory] = []  # up to 20, for the time-limit check
-    for k in tqdm(range(episodes), desc="evaluate", unit="ep", disable=not progress, leave=False):
-        traj = rollout(env, policy, seed=seed + k)
+    for traj in tqdm(_episodes(policy, envs, episodes, seed), total=episodes, desc="evaluate", unit="ep",
+                     disable=not progress, leave=False):
         if len(trajectories_seen) < 20:
             trajectories_seen.append(traj)
         returns.append(float(traj.rewards.sum()))
@@ -87,7 +93,7 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
             trajectories.append(traj)
     successes = len(to_goal)
     if successes == 0 and trajectories_seen:
-        warn_if_time_limit_too_short(env, trajectories_seen)
+        warn_if_time_limit_too_short(envs[0], trajectories_seen)
     return EvalResult(
         episodes=episodes,
         successes=successes,
@@ -102,6 +108,26 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         seed=seed,
         trajectories=trajectories,
     )
+
+
+def _episodes(policy: Callable, envs: list[gym.Env], episodes: int, seed: int):
+    """The episodes seeded ``seed + k`` in order, run on whichever of `envs` is free."""
+    if len(envs) == 1:
+        yield from (rollout(envs[0], policy, seed=seed + k) for k in range(episodes))
+        return
+    free: queue.Queue = queue.Queue()
+    for env in envs:
+        free.put(env)
+
+    def episode(k: int) -> Trajectory:
+        env = free.get()
+        try:
+            return rollout(env, policy, seed=seed + k)
+        finally:
+            free.put(env)
+
+    with ThreadPoolExecutor(len(envs)) as pool:
+        yield from pool.map(episode, range(episodes))
 
 
 _WARNED_TIME_LIMITS: set[tuple[str, int]] = set()

@@ -100,7 +100,7 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     model = _model(cell)
     model.learn(run_dir=run_dir, resume=(run_dir / "config.yaml").is_file(), progress=False)
     cfg = model.config
-    task = make_task(_cell_body(cell.config), cfg.maze)
+    task = make_task(_cell_body(cell.config), cfg.maze, eval_envs=getattr(cfg, "num_envs", 1))
     result = {"name": cell.name, "method": cell.method, "variant": cell.variant, "config": cell.config}
     try:
         result["evaluation"] = task.evaluate(model.actor(), cell.eval_episodes)

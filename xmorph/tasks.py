@@ -35,10 +35,12 @@ class MazeTask:
     kind = "maze"
     goal_input = "absolute"
 
-    def __init__(self, body: str, maze: str):
+    def __init__(self, body: str, maze: str, eval_envs: int = 1):
         self.body, self.maze = body, maze
         self.env = make_maze_env(body, maze)
-        self.eval_env = make_maze_env(body, maze)
+        self.eval_envs = [make_maze_env(body, maze) for _ in range(max(1, eval_envs))]
+        """Evaluation episodes run on these in parallel threads (`evaluate_policy`)."""
+        self.eval_env = self.eval_envs[0]
         maze_env = self.env.unwrapped
         self.cell_size = maze_env.cell_size
         self.goal_in_obs = maze_env.morphology.goal_in_observation
@@ -64,13 +66,14 @@ class MazeTask:
         return inputs[:, -2:]
 
     def evaluate(self, policy: Callable, episodes: int) -> dict[str, Any]:
-        result = evaluate_policy(policy, self.eval_env, episodes=episodes, progress=False, keep_trajectories=False)
+        result = evaluate_policy(policy, self.eval_envs, episodes=episodes, progress=False, keep_trajectories=False)
         return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
                 "mean_return": result.mean_return, "flip_rate": result.flip_rate}
 
     def close(self) -> None:
         self.env.close()
-        self.eval_env.close()
+        for env in self.eval_envs:
+            env.close()
 
 
 def upside_down_test(env: gym.Env, body: str) -> Callable[[], bool] | None:
@@ -163,10 +166,11 @@ class GymTask:
         self.eval_env.close()
 
 
-def make_task(body: str, maze: str | None, end_on_flip: bool = False) -> MazeTask | GymTask:
+def make_task(body: str, maze: str | None, end_on_flip: bool = False, eval_envs: int = 1) -> MazeTask | GymTask:
     """A maze task when a maze is named, else the body's standard Gymnasium task; `end_on_flip` ends a
-    standard task's training episodes at a flip (`EndOnFlip`; a maze ends them there already)."""
-    return MazeTask(body, maze) if maze else GymTask(body, end_on_flip=end_on_flip)
+    standard task's training episodes at a flip (`EndOnFlip`; a maze ends them there already). A maze task
+    evaluates on `eval_envs` envs at once."""
+    return MazeTask(body, maze, eval_envs) if maze else GymTask(body, end_on_flip=end_on_flip)
 
 
 @dataclass

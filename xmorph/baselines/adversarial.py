@@ -77,7 +77,7 @@ class AdversarialImitation(OnPolicyAlgorithm):
 
     def _setup(self) -> None:
         cfg = self.config
-        self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip)
+        self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip, eval_envs=cfg.num_envs)
         self.env, self.inputs = self.task.env, self.task.inputs
         self.demos = cfg.demonstrations(cfg.seed)
         self.expert = _expert_transitions(self.demos, self.task)

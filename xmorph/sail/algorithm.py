@@ -244,7 +244,7 @@ class SAIL(OnPolicyAlgorithm):
 
     def _setup(self) -> None:
         cfg = self.config
-        self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip)
+        self.task = make_task(cfg.imitator, cfg.maze, end_on_flip=cfg.end_on_flip, eval_envs=cfg.num_envs)
         self.env, self.inputs = self.task.env, self.task.inputs
         self.space = (StateSpace.full(self.task.state_dim) if cfg.state_space == "full"
                       else StateSpace.goal(self.task.cell_size))
