@@ -12,4 +12,3 @@ fields:
   num_envs: 2                 # an iteration's steps in two envs at once (blocks of 1024 >= the mazes' limits)
   value_hidden: [64, 64]      # the value network: 2x64, not 3x256, which was two thirds of PPO's work
   eval_every: 20              # five progress evaluations in the default 100 iterations, not ten
-  explore_steps: 10000        # the prior's exploration only fits the value network's input statistics here
