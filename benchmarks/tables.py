@@ -21,7 +21,9 @@ from typing import Any, Callable
 import numpy as np
 
 from benchmarks.common import RESULTS
+from xmorph.assets import REFERENCE_DIR
 from xmorph.maze import get_maze
+from xmorph.registry import read_yaml
 from xmorph.suite import cells_table, percent_text, standard_markdown
 
 ROOT = RESULTS.parent.parent
@@ -99,34 +101,46 @@ def antmaze() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
+MAZES_SOURCES = ["antmaze_mazes", "antmaze_mazes_value64", "antmaze_mazes_large_value64"]
+"""`xmorph suite benchmarks/experiments/mazes.yaml` summaries; a later one replaces an earlier one's mazes."""
+
+
 def mazes() -> tuple[str, dict]:
-    """Point -> ant in every built-in maze with the default command, from the summary of `xmorph suite
+    """Point -> ant in every built-in maze with the default command, from the summaries of `xmorph suite
     benchmarks/experiments/mazes.yaml`: success, reaching the goal's cell and flips, per maze over 3 seeds."""
-    if not (RESULTS / "antmaze_mazes.json").is_file():
+    by_maze: dict[str, tuple[str, list[dict]]] = {}
+    for name in MAZES_SOURCES:
+        if (RESULTS / f"{name}.json").is_file():
+            cells: dict[str, list[dict]] = {}
+            for cell in _load(name)["cells"]:
+                cells.setdefault(cell["config"]["maze"], []).append(cell)
+            by_maze.update({maze: (name, found) for maze, found in cells.items()})
+    if not by_maze:
         return "Not measured yet.\n", {"rows": []}
-    summary = _load("antmaze_mazes")
-    by_maze: dict[str, list[dict]] = {}
-    for cell in summary["cells"]:
-        by_maze.setdefault(cell["config"]["maze"], []).append(cell)
     lines = ["| maze | steps allowed | init | final: success over 100 episodes per seed | goal's cell | flips | "
-             "minutes of training |", "| --- | --- | --- | --- | --- | --- | --- |"]
+             "minutes of training | commit |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     rows = []
     for maze in sorted(by_maze, key=lambda m: ("umaze", "medium", "large").index(m) if m in
                        ("umaze", "medium", "large") else 3):
-        cells = sorted(by_maze[maze], key=lambda c: c["config"]["seed"])
+        source, found = by_maze[maze]
+        cells = sorted(found, key=lambda c: c["config"]["seed"])
         final = [c["evaluation"]["success_rate"] for c in cells]
+        commit = _load(source)["commit"][:7]
         row = {"maze": maze, "seeds": [c["config"]["seed"] for c in cells], "success_per_seed": final,
                "success_mean": float(np.mean(final)),
                "init_per_seed": [c["init_evaluation"]["success_rate"] for c in cells],
                "goal_cell_rate": float(np.mean([c["evaluation"]["goal_cell_rate"] for c in cells])),
                "flip_rate": float(np.mean([c["evaluation"]["flip_rate"] for c in cells])),
                "train_minutes": float(np.mean([c["train_seconds"] for c in cells])) / 60,
-               "max_episode_steps": get_maze(maze).time_limit("ant")}
+               "max_episode_steps": get_maze(maze).time_limit("ant"), "source": source, "commit": commit}
         rows.append(row)
         lines.append(f"| {maze} | {row['max_episode_steps']} | {_spread(row['init_per_seed'])} | {_spread(final)} | "
-                     f"{row['goal_cell_rate']:.2f} | {row['flip_rate']:.2f} | {row['train_minutes']:.1f} |")
-    lines.append(f"\nFrom `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).")
-    return "\n".join(lines) + "\n", {"rows": rows, "commit": summary["commit"]}
+                     f"{row['goal_cell_rate']:.2f} | {row['flip_rate']:.2f} | {row['train_minutes']:.1f} | {commit} |")
+    lines.append("")
+    for source in dict.fromkeys(r["source"] for r in rows):
+        summary = _load(source)
+        lines.append(f"From `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).  ")
+    return "\n".join(lines) + "\n", {"rows": rows}
 
 
 # ---- the dynamics-mismatch suite --------------------------------------------------------------------------------
@@ -315,6 +329,38 @@ def standard() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"experts": experts, "rows": list(rows.values())}
 
 
+# ---- the paper's ablations ------------------------------------------------------------------------------------
+def vae_bc() -> tuple[str, dict]:
+    """The paper's Table 4: VAE-BC at three betas against plain BC, offline, 50 demonstrations of the expert in
+    training (benchmarks/experts/), from the summary of `xmorph suite benchmarks/experiments/standard_ablations.yaml
+    --methods bc`; the paper's figure and each expert's return beside each row."""
+    if not (RESULTS / "standard_table4.json").is_file():
+        return "Not measured yet.\n", {"rows": []}
+    summary = _load("standard_table4")
+    paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["vae_bc"]
+    groups: dict[tuple, list[dict]] = {}
+    for cell in summary["cells"]:
+        groups.setdefault((cell["config"]["imitator"], cell["config"].get("vae_beta")), []).append(cell)
+    lines = ["| task | beta | return (mean +- std over seeds) | % of expert | paper | paper % of BC |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    rows = []
+    for (body, beta), cells in sorted(groups.items(), key=lambda kv: (kv[0][0], -(kv[0][1] or 0.0))):
+        expert = json.loads((ROOT / "benchmarks" / "experts" / body / "expert.json").read_text())["evaluation"]
+        returns = [c["evaluation"]["mean_return"] for c in cells]
+        theirs = paper[body][beta][0]
+        row = {"task": body, "vae_beta": beta, "seeds": [c["config"]["seed"] for c in cells], "per_seed": returns,
+               "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+               "percent_of_expert": 100 * float(np.mean(returns)) / expert["mean_return"],
+               "expert_return": expert["mean_return"], "paper_return": theirs,
+               "paper_percent_of_bc": 100 * theirs / paper[body][None][0]}
+        rows.append(row)
+        lines.append(f"| {body} | {'BC (none)' if beta is None else beta} | {row['mean_return']:.1f} +- "
+                     f"{row['std_return']:.1f} ({len(cells)}) | {row['percent_of_expert']:.0f}% | {theirs:.1f} | "
+                     f"{row['paper_percent_of_bc']:.0f}% |")
+    lines.append(f"\nFrom `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).")
+    return "\n".join(lines) + "\n", {"rows": rows, "commit": summary["commit"]}
+
+
 # ---- torch threads ----------------------------------------------------------------------------------------------
 def threads() -> tuple[str, dict]:
     """Seconds per SAIL iteration of the main job at 1 and 2 torch threads, alone and beside a busy process."""
@@ -413,7 +459,7 @@ def _standard_line(data: dict) -> str:
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
     "antmaze": antmaze, "mazes": mazes, "mismatch": mismatch, "refactor": refactor, "variants": variants, "rover": rover,
-    "standard": standard,
+    "standard": standard, "vae_bc": vae_bc,
     "threads": threads, "headline": headline}
 
 
