@@ -157,6 +157,19 @@ def test_experiment_cells_cover_the_grid_and_groups_are_told_apart_by_label():
         load_experiment("nope")
 
 
+def test_one_table_of_an_experiment_is_its_groups_of_one_label():
+    from xmorph.errors import XmorphError
+    from xmorph.suite import experiment_cells, experiment_groups, load_experiment, select_groups
+
+    ablations = load_experiment("benchmarks/experiments/standard_ablations.yaml")
+    demos = {(body, 50): f"xmorph/{body}-expert-50-v0" for body in ("half_cheetah", "hopper")}
+    cells = experiment_cells(experiment_groups(select_groups(ablations, ["table4"])), demos)
+    assert {c.method for c in cells} == {"bc"} and len(cells) == 8
+    assert {c.config["vae_beta"] for c in cells} == {0.1, 0.01, 0.001, None}
+    with pytest.raises(XmorphError, match="no group labelled 'table5'.*table4, table3"):
+        select_groups(ablations, ["table5"])
+
+
 def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
     """`--set ppo.target_kl=...` reaches every method's PPO without resetting, e.g., GAIL's kl_coef 0."""
     from xmorph.baselines.adversarial import AdversarialConfig

@@ -31,7 +31,7 @@ from xmorph.morphology import get_morphology, load_morphology_dir
 from xmorph.rl.algorithm import TrainingDiverged
 from xmorph.rl.policy import Actor, load_policy, load_policy_module, saved_config
 from xmorph.runs import Run, default_run_name, latest_checkpoint
-from xmorph.suite import experiment_names, load_experiment, run_experiment
+from xmorph.suite import experiment_names, load_experiment, run_experiment, select_groups
 from xmorph.video import check_video_path, record_video
 
 RUNS_DIR = "runs"
@@ -180,6 +180,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps-per-iteration", type=int, default=None)
     p.add_argument("--num-demos", type=int, default=None)
     p.add_argument("--eval-episodes", type=int, default=None)
+    p.add_argument("--groups", nargs="+", default=None, metavar="LABEL",
+                   help="only the experiment's groups with these labels (e.g. one ablation table)")
     p.add_argument("--address", default=None, help="a Ray cluster (default: a local Ray instance)")
     p.add_argument("--num-cpus", type=int, default=None,
                    help="cells run at once on the local Ray instance (default: every core)")
@@ -447,6 +449,8 @@ def _evaluate_sb3_model(args: argparse.Namespace) -> int:
 
 def cmd_suite(args: argparse.Namespace) -> int:
     experiment = load_experiment(args.experiment)
+    if args.groups:
+        experiment = select_groups(experiment, args.groups)
     keys = ("imitators", "methods", "mazes", "seeds", "steps", "iterations", "steps_per_iteration", "num_demos",
             "eval_episodes")
     overrides = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}

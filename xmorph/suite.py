@@ -318,6 +318,16 @@ def load_experiment(spec: str | os.PathLike | dict[str, Any]) -> dict[str, Any]:
     return {"name": name, **data}
 
 
+def select_groups(experiment: dict[str, Any], labels: list[str]) -> dict[str, Any]:
+    """The experiment with only its groups of these labels (one table of an experiment that holds several)."""
+    known = [g["label"] for g in experiment.get("groups", []) if "label" in g]
+    missing = [label for label in labels if label not in known]
+    if missing:
+        raise XmorphError(f"experiment {experiment['name']}: no group labelled {missing[0]!r} (labels: "
+                          f"{', '.join(known) or 'none'})")
+    return {**experiment, "groups": [g for g in experiment["groups"] if g.get("label") in labels]}
+
+
 def experiment_groups(experiment: dict[str, Any], overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """The experiment's groups, each with every key resolved (its own, else the experiment's, else the default);
     `overrides` (the command line's) replace a key in every group, except `set`, which is merged; a budget given
