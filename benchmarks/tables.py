@@ -330,17 +330,28 @@ def standard() -> tuple[str, dict]:
 
 
 # ---- the paper's ablations ------------------------------------------------------------------------------------
+VAE_BC_SOURCES = ["standard_table4", "standard_table4_hopper"]
+"""Table 4's suite summaries; a later one replaces an earlier one's tasks (Hopper again, from a stronger expert)."""
+
+
 def vae_bc() -> tuple[str, dict]:
     """The paper's Table 4: VAE-BC at three betas against plain BC, offline, 50 demonstrations of the expert in
     training (benchmarks/experts/), from the summary of `xmorph suite benchmarks/experiments/standard_ablations.yaml
     --methods bc`; the paper's figure and each expert's return beside each row."""
-    if not (RESULTS / "standard_table4.json").is_file():
+    sources = [name for name in VAE_BC_SOURCES if (RESULTS / f"{name}.json").is_file()]
+    if not sources:
         return "Not measured yet.\n", {"rows": []}
-    summary = _load("standard_table4")
     paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["vae_bc"]
     groups: dict[tuple, list[dict]] = {}
-    for cell in summary["cells"]:
-        groups.setdefault((cell["config"]["imitator"], cell["config"].get("vae_beta")), []).append(cell)
+    made_by: dict[str, str] = {}
+    for name in sources:  # a later summary replaces an earlier one's tasks
+        summary = _load(name)
+        tasks = {cell["config"]["imitator"] for cell in summary["cells"]}
+        groups = {key: cells for key, cells in groups.items() if key[0] not in tasks}
+        made_by = {task: source for task, source in made_by.items() if task not in tasks}
+        for cell in summary["cells"]:
+            groups.setdefault((cell["config"]["imitator"], cell["config"].get("vae_beta")), []).append(cell)
+        made_by.update({task: name for task in tasks})
     lines = ["| task | beta | return (mean +- std over seeds) | % of expert | paper | paper % of BC |",
              "| --- | --- | --- | --- | --- | --- |"]
     rows = []
@@ -357,8 +368,13 @@ def vae_bc() -> tuple[str, dict]:
         lines.append(f"| {body} | {'BC (none)' if beta is None else beta} | {row['mean_return']:.1f} +- "
                      f"{row['std_return']:.1f} ({len(cells)}) | {row['percent_of_expert']:.0f}% | {theirs:.1f} | "
                      f"{row['paper_percent_of_bc']:.0f}% |")
-    lines.append(f"\nFrom `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).")
-    return "\n".join(lines) + "\n", {"rows": rows, "commit": summary["commit"]}
+    lines.append("")
+    for name in dict.fromkeys(made_by.values()):
+        summary = _load(name)
+        tasks = ", ".join(task for task, source in made_by.items() if source == name)
+        lines.append(f"{tasks}: from `{summary['command']}` at {summary['commit'][:7]} "
+                     f"({summary['machine']['cpu_model']}).  ")
+    return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
 # ---- torch threads ----------------------------------------------------------------------------------------------
