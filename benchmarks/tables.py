@@ -105,16 +105,23 @@ MAZES_SOURCES = ["antmaze_mazes", "antmaze_mazes_value64", "antmaze_mazes_large_
 """`xmorph suite benchmarks/experiments/mazes.yaml` summaries; a later one replaces an earlier one's mazes."""
 
 
+def _latest_cells(sources: list[str], field: str) -> dict[Any, tuple[str, list[dict]]]:
+    """The cells of these suite summaries by their config's `field` (a maze, a task): for each value, the cells of
+    the last summary that has it, and that summary's name."""
+    latest: dict[Any, tuple[str, list[dict]]] = {}
+    for name in sources:
+        if (RESULTS / f"{name}.json").is_file():
+            found: dict[Any, list[dict]] = {}
+            for cell in _load(name)["cells"]:
+                found.setdefault(cell["config"][field], []).append(cell)
+            latest.update({value: (name, cells) for value, cells in found.items()})
+    return latest
+
+
 def mazes() -> tuple[str, dict]:
     """Point -> ant in every built-in maze with the default command, from the summaries of `xmorph suite
     benchmarks/experiments/mazes.yaml`: success, reaching the goal's cell and flips, per maze over 3 seeds."""
-    by_maze: dict[str, tuple[str, list[dict]]] = {}
-    for name in MAZES_SOURCES:
-        if (RESULTS / f"{name}.json").is_file():
-            cells: dict[str, list[dict]] = {}
-            for cell in _load(name)["cells"]:
-                cells.setdefault(cell["config"]["maze"], []).append(cell)
-            by_maze.update({maze: (name, found) for maze, found in cells.items()})
+    by_maze = _latest_cells(MAZES_SOURCES, "maze")
     if not by_maze:
         return "Not measured yet.\n", {"rows": []}
     lines = ["| maze | steps allowed | init | final: success over 100 episodes per seed | goal's cell | flips | "
@@ -338,20 +345,15 @@ def vae_bc() -> tuple[str, dict]:
     """The paper's Table 4: VAE-BC at three betas against plain BC, offline, 50 demonstrations of the expert in
     training (benchmarks/experts/), from the summary of `xmorph suite benchmarks/experiments/standard_ablations.yaml
     --methods bc`; the paper's figure and each expert's return beside each row."""
-    sources = [name for name in VAE_BC_SOURCES if (RESULTS / f"{name}.json").is_file()]
-    if not sources:
+    by_task = _latest_cells(VAE_BC_SOURCES, "imitator")
+    if not by_task:
         return "Not measured yet.\n", {"rows": []}
     paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["vae_bc"]
     groups: dict[tuple, list[dict]] = {}
-    made_by: dict[str, str] = {}
-    for name in sources:  # a later summary replaces an earlier one's tasks
-        summary = _load(name)
-        tasks = {cell["config"]["imitator"] for cell in summary["cells"]}
-        groups = {key: cells for key, cells in groups.items() if key[0] not in tasks}
-        made_by = {task: source for task, source in made_by.items() if task not in tasks}
-        for cell in summary["cells"]:
-            groups.setdefault((cell["config"]["imitator"], cell["config"].get("vae_beta")), []).append(cell)
-        made_by.update({task: name for task in tasks})
+    for task, (_, cells) in by_task.items():
+        for cell in cells:
+            groups.setdefault((task, cell["config"].get("vae_beta")), []).append(cell)
+    made_by = {task: name for task, (name, _) in by_task.items()}
     lines = ["| task | beta | return (mean +- std over seeds) | % of expert | paper | paper % of BC |",
              "| --- | --- | --- | --- | --- | --- |"]
     rows = []
