@@ -35,8 +35,8 @@ def mlp(in_dim: int, out_dim: int, hidden: Sequence[int], activation: type[nn.Mo
 
 
 def adam(params, lr: float, **kwargs) -> torch.optim.Adam:
-    """Adam with its fused kernel: on networks this small the default (one kernel per tensor group) costs
-    nearly four times as much per step, a tenth of a PPO update."""
+    """Adam with its fused kernel: on networks this small the default's per-tensor-group kernels cost several
+    times as much per step."""
     return torch.optim.Adam(params, lr=lr, fused=True, **kwargs)
 
 

@@ -10,5 +10,5 @@ fields:
   predictor: mlp              # a plain MLP as f (the paper's Table 3 "None"): steadier subgoals across seeds
   critic_hidden: [64, 64]     # phi on the 2-d goal space: a small critic, a tenth of the 3x256's time
   num_envs: 2                 # an iteration's steps in two envs at once (blocks of 1024 >= the mazes' limits)
-  value_hidden: [64, 64]      # the value network: 2x64, not 3x256, which was two thirds of PPO's work
+  value_hidden: [64, 64]      # the value network: 2x64, not 3x256, which held most of the weights PPO trains
   eval_every: 20              # five progress evaluations in the default 100 iterations, not ten
