@@ -235,7 +235,7 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
         results, failed = {}, {}
         pending = list(futures)
         began = time.monotonic()
-        print(f"{len(cells)} cells on {int(ray.available_resources().get('CPU', 0))} CPUs", flush=True)
+        print(f"{len(cells)} cells on {int(ray.cluster_resources().get('CPU', 0))} CPUs", flush=True)
         while pending:  # as cells finish, so that one failing cell does not stop the others
             ready, pending = ray.wait(pending, num_returns=1)
             cell = futures[ready[0]]
@@ -371,7 +371,7 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[tuple[str, int], 
             base: dict[str, Any] = {_body_field(method): imitator, "seed": seed}
             if g["demos"] == "expert":
                 expert = expert_body(imitator)
-                base.update(expert=expert, maze=None, demos=demos[(expert, _expert_demos(g))])
+                base.update(expert=expert, maze=None, demos=demos[(expert, _expert_demos(g))], num_demos=_expert_demos(g))
             else:
                 base.update({k: g[k] for k in ("expert", "num_demos") if g.get(k) is not None})
                 if g["demos"] != "generated":

@@ -1,3 +1,5 @@
-# No preset: the paper's settings as SAILConfig's defaults give them (one body imitating itself).
-description: the paper's settings, SAILConfig's defaults
-fields: {}
+# One body imitating itself: the paper's settings, as SAILConfig's defaults give them, with one change.
+# Why: docs/why-defaults.md.
+description: one body imitating itself (the paper's standard benchmark)
+fields:
+  inverse_pretrain_updates: 20000   # g fit on the demonstrations and the exploration to convergence, not 4000 steps
