@@ -379,6 +379,97 @@ def vae_bc() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
+ABLATION_SOURCES = ["standard_ablations_half_cheetah20"]
+"""Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups table3 table3_mlp sail
+no_wasserstein no_kl`: SAIL's ablations on HalfCheetah-20 (Table 3, Figure 4a)."""
+BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
+
+
+def _ablation_cells() -> dict[str, list[dict]]:
+    """The ablation summaries' cells by the group they came from (its label: table3, sail, no_kl, ...)."""
+    groups: dict[str, list[dict]] = {}
+    for name in ABLATION_SOURCES:
+        if (RESULTS / f"{name}.json").is_file():
+            for cell in _load(name)["cells"]:
+                groups.setdefault(cell["variant"].split("-")[0], []).append({**cell, "source": name})
+    return groups
+
+
+def _summary_line(sources: set[str]) -> list[str]:
+    return [f"From `{_load(n)['command']}` at {_load(n)['commit'][:7]} ({_load(n)['machine']['cpu_model']})."
+            for n in sorted(sources)]
+
+
+def state_predictor_beta() -> tuple[str, dict]:
+    """The paper's Table 3 on HalfCheetah-20: SAIL's init and final return at each beta of the state predictor's
+    beta-VAE and with a plain MLP predictor, beside the paper's figure."""
+    groups = _ablation_cells()
+    by_beta: dict[Any, list[dict]] = {}
+    for cell in groups.get("table3", []) + groups.get("sail", []) + groups.get("table3_mlp", []):
+        beta = None if cell["config"].get("predictor") == "mlp" else cell["config"]["beta"]
+        by_beta.setdefault(beta, []).append(cell)
+    if not by_beta:
+        return "Not measured yet.\n", {"rows": []}
+    paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["state_predictor_beta"]["half_cheetah_20"]
+    lines = ["| beta | init (mean +- std over seeds) | final | paper (HalfCheetah-20) |", "| --- | --- | --- | --- |"]
+    rows = []
+    for beta in [b for b in BETAS if b in by_beta]:
+        cells = by_beta[beta]
+        init = [c["init_evaluation"]["mean_return"] for c in cells]
+        final = [c["evaluation"]["mean_return"] for c in cells]
+        rows.append({"beta": beta, "seeds": [c["config"]["seed"] for c in cells], "init_per_seed": init,
+                     "final_per_seed": final, "paper_return": paper[beta]})
+        lines.append(f"| {'MLP (none)' if beta is None else beta} | {np.mean(init):.1f} +- {np.std(init):.1f} "
+                     f"({len(cells)}) | {np.mean(final):.1f} +- {np.std(final):.1f} | {paper[beta]:.1f} |")
+    lines += ["", *_summary_line({c["source"] for cells in by_beta.values() for c in cells})]
+    return "\n".join(lines) + "\n", {"rows": rows}
+
+
+FIGURE4A = {"sail": "SAIL", "no_wasserstein": "without the Wasserstein reward", "no_kl": "without the KL term"}
+
+
+def ablation_curves() -> tuple[str, dict]:
+    """The paper's Figure 4a on HalfCheetah-20: the learning curves of SAIL and of SAIL without each of its two
+    alignment terms (data; the plot is `ablation_curves.png`)."""
+    groups = _ablation_cells()
+    found = [g for g in FIGURE4A if groups.get(g)]
+    if not found:
+        return "Not measured yet.\n", {"curves": []}
+    lines = ["| variant | final return (mean +- std over seeds) | best evaluation on the way | env steps |",
+             "| --- | --- | --- | --- |"]
+    curves = []
+    for g in found:
+        cells = sorted(groups[g], key=lambda c: c["config"]["seed"])
+        per_iteration = cells[0]["config"]["steps_per_iteration"]
+        final = [c["evaluation"]["mean_return"] for c in cells]
+        curves.append({"variant": g, "label": FIGURE4A[g], "seeds": [c["config"]["seed"] for c in cells],
+                       "curves": [[[int(i) * per_iteration, float(r)] for i, r in c["learning_curve"]] for c in cells],
+                       "final_per_seed": final})
+        best = max(r for c in curves[-1]["curves"] for _, r in c)
+        lines.append(f"| {FIGURE4A[g]} | {np.mean(final):.1f} +- {np.std(final):.1f} ({len(cells)}) | {best:.1f} | "
+                     f"{cells[0]['env_steps']:,} |")
+    lines += ["", *_summary_line({c["source"] for g in found for c in groups[g]})]
+    return "\n".join(lines) + "\n", {"curves": curves}
+
+
+def plot_ablation_curves(data: dict, path: Path) -> None:
+    """Figure 4a as a PNG: return against env steps, a line per variant (the mean over seeds)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for curve in data["curves"]:
+        steps = [s for s, _ in curve["curves"][0]]
+        mean = np.mean([[r for _, r in c] for c in curve["curves"]], axis=0)
+        ax.plot(steps, mean, label=curve["label"])
+    ax.set(xlabel="env steps", ylabel="return (20 episodes)", title="HalfCheetah-20: SAIL and its ablations")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, metadata={"Software": None})
+    plt.close(fig)
+
+
 # ---- torch threads ----------------------------------------------------------------------------------------------
 def threads() -> tuple[str, dict]:
     """Seconds per SAIL iteration of the main job at 1 and 2 torch threads, alone and beside a busy process."""
@@ -477,7 +568,8 @@ def _standard_line(data: dict) -> str:
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
     "antmaze": antmaze, "mazes": mazes, "mismatch": mismatch, "refactor": refactor, "variants": variants, "rover": rover,
-    "standard": standard, "vae_bc": vae_bc,
+    "standard": standard, "vae_bc": vae_bc, "state_predictor_beta": state_predictor_beta,
+    "ablation_curves": ablation_curves,
     "threads": threads, "headline": headline}
 
 
@@ -513,6 +605,9 @@ def main() -> int:
     for path in stale:
         path.write_text(files[path])
         print(f"wrote {path.relative_to(ROOT)}")
+    curves = json.loads(files[OUT / "ablation_curves.json"])
+    if curves["curves"]:  # the figure is drawn from the checked JSON beside it, so it is not checked itself
+        plot_ablation_curves(curves, OUT / "ablation_curves.png")
     return 0
 
 

@@ -28,3 +28,30 @@ def test_the_generator_rewrites_a_stale_embedded_table(tmp_path, monkeypatch):
     page.write_text("<!-- table: nope -->\n<!-- /table -->\n")
     with pytest.raises(SystemExit, match="no table named 'nope'"):
         tables.render()
+
+
+def test_the_ablation_tables_and_figure_come_from_the_suite_summary(tmp_path, monkeypatch):
+    """Table 3's rows (a beta per row, the MLP last) and Figure 4a's curves (in env steps) from one summary."""
+    import json
+
+    def cell(variant, seed, final, config, init=None):
+        c = {"variant": variant, "config": {"seed": seed, "beta": 0.05, "steps_per_iteration": 2048, **config},
+             "evaluation": {"mean_return": final}, "env_steps": 4096,
+             "learning_curve": [[0, final / 2], [2, final]]}
+        return {**c, "init_evaluation": {"mean_return": init}} if init is not None else c
+
+    cells = [cell("table3-beta=0.2", 0, 10.0, {"beta": 0.2}, init=5.0), cell("sail", 0, 30.0, {}, init=20.0),
+             cell("sail", 1, 50.0, {}, init=40.0), cell("table3_mlp", 0, 7.0, {"predictor": "mlp"}, init=3.0),
+             cell("no_kl", 0, 1.0, {})]
+    (tmp_path / "abl.json").write_text(json.dumps({"cells": cells, "command": "xmorph suite x", "commit": "abc1234f",
+                                                   "machine": {"cpu_model": "cpu"}}))
+    monkeypatch.setattr(tables, "RESULTS", tmp_path)
+    monkeypatch.setattr(tables, "ABLATION_SOURCES", ["abl"])
+    markdown, data = tables.state_predictor_beta()
+    assert [r["beta"] for r in data["rows"]] == [0.2, 0.05, None]
+    assert "| 0.05 | 30.0 +- 10.0 (2) | 40.0 +- 10.0 | 2215.7 |" in markdown and "| MLP (none) | 3.0" in markdown
+    markdown, data = tables.ablation_curves()
+    assert [c["variant"] for c in data["curves"]] == ["sail", "no_kl"]
+    assert data["curves"][0]["curves"][1] == [[0, 25.0], [4096, 50.0]]
+    tables.plot_ablation_curves(data, tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 1000

@@ -5,8 +5,8 @@
 description: >-
   Ablations: VAE-BC at beta 0.1 / 0.01 / 0.001 against plain BC on HalfCheetah-50 and Hopper-50 (Table 4); the
   state predictor's beta and the plain MLP on HalfCheetah-20, init and final (Table 3); SAIL without the
-  Wasserstein reward and without the KL term on HalfCheetah-20 (Figure 4a; the whole method is Table 3's beta 0.05,
-  the default).
+  Wasserstein reward and without the KL term on HalfCheetah-20 (Figure 4a); the group `sail`, the whole method, is
+  both Table 3's beta 0.05 (the default) and Figure 4a's reference.
 demos: expert
 seeds: [0]
 eval_episodes: 20
@@ -22,7 +22,7 @@ groups:
     num_demos: 20
     steps: 1000000
     score_init: true
-    grid: {beta: [0.2, 0.15, 0.1, 0.05, 0.01, 0.005]}
+    grid: {beta: [0.2, 0.15, 0.1, 0.01, 0.005]}
   - label: table3_mlp
     methods: [sail]
     imitators: [half_cheetah]
@@ -30,6 +30,13 @@ groups:
     steps: 1000000
     score_init: true
     set: {predictor: mlp}
+  # The whole method: Table 3's beta 0.05 (the default) and Figure 4a's reference curve.
+  - label: sail
+    methods: [sail]
+    imitators: [half_cheetah]
+    num_demos: 20
+    steps: 1000000
+    score_init: true
   - label: no_wasserstein
     methods: [sail]
     imitators: [half_cheetah]
