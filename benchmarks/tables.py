@@ -379,9 +379,9 @@ def vae_bc() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
-ABLATION_SOURCES = ["standard_ablations_half_cheetah20"]
-"""Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups table3 table3_mlp sail
-no_wasserstein no_kl`: SAIL's ablations on HalfCheetah-20 (Table 3, Figure 4a)."""
+ABLATION_SOURCES = ["standard_table3", "standard_figure4a"]
+"""Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
+HalfCheetah-20, Table 3's groups (table3, table3_mlp) and Figure 4a's (sail, no_wasserstein, no_kl)."""
 BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
 
 
