@@ -323,15 +323,19 @@ def standard() -> tuple[str, dict]:
                 rows[(r["task"], r["num_demos"], r["method"])] = {**r, "source": name, "commit": result["commit"][:7]}
     experts = []
     for body in EXPERTS:
-        path = ROOT / "xmorph" / "assets" / "experts" / body / "expert.json"
-        if path.is_file():
-            info = json.loads(path.read_text())
-            experts.append({"body": body, "task": info["task"], "algorithm": info["algorithm"], "steps": info["steps"],
-                            "train_hours": info["train_seconds"] / 3600, "return": info["evaluation"]["mean_return"],
-                            "std": info["evaluation"]["std_return"]})
-    lines = ["| expert | algorithm | env steps | training hours | return (20 episodes) |", "| --- | --- | --- | --- | --- |"]
+        for where in ("xmorph/assets/experts", "benchmarks/experts"):  # shipped, else in training
+            path = ROOT / where / body / "expert.json"
+            if path.is_file():
+                info = json.loads(path.read_text())
+                experts.append({"body": body, "task": info["task"], "algorithm": info["algorithm"],
+                                "steps": info["steps"], "train_hours": info["train_seconds"] / 3600,
+                                "return": info["evaluation"]["mean_return"], "std": info["evaluation"]["std_return"],
+                                "where": where})
+                break
+    lines = ["| expert | algorithm | env steps | training hours | return (20 episodes) | kept in |",
+             "| --- | --- | --- | --- | --- | --- |"]
     lines += [f"| {e['task']} | {e['algorithm']} | {e['steps']:,} | {e['train_hours']:.1f} | {e['return']:.1f} +- "
-              f"{e['std']:.1f} |" for e in experts]
+              f"{e['std']:.1f} | `{e['where']}/` |" for e in experts]
     lines += ["", standard_markdown(list(rows.values())).rstrip("\n")]
     return "\n".join(lines) + "\n", {"experts": experts, "rows": list(rows.values())}
 
@@ -470,6 +474,41 @@ def plot_ablation_curves(data: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def paper_claims() -> tuple[str, dict]:
+    """The paper's claims on its standard benchmark, each checked against the measured tables: SAIL's final
+    policy above BC at 10 demonstrations, SAIL's final at or above its init, VAE-BC below BC, and each ablation
+    that removes a part of SAIL below the whole."""
+    claims = []
+
+    def claim(text: str, ours: str, holds: bool) -> None:
+        claims.append({"claim": text, "measured": ours, "holds": bool(holds)})
+
+    rows = {(r["task"], r["num_demos"], r["method"]): r["mean_return"] for r in standard()[1]["rows"]}
+    for task in sorted({t for t, _, _ in rows}):
+        if (task, 10, "sail") in rows and (task, 10, "bc") in rows:
+            sail, bc = rows[(task, 10, "sail")], rows[(task, 10, "bc")]
+            claim(f"{task}-10: SAIL final above BC", f"{sail:.1f} against {bc:.1f}", sail > bc)
+        for count in sorted({c for t, c, m in rows if t == task and m == "sail_init"}):
+            final, init = rows[(task, count, "sail")], rows[(task, count, "sail_init")]
+            claim(f"{task}-{count}: SAIL final at or above its init", f"{final:.1f} against {init:.1f}", final >= init)
+    vae = vae_bc()[1]["rows"]
+    for task in sorted({r["task"] for r in vae}):
+        bc = next(r["mean_return"] for r in vae if r["task"] == task and r["vae_beta"] is None)
+        for r in (r for r in vae if r["task"] == task and r["vae_beta"] is not None):
+            claim(f"{task}-50: VAE-BC (beta {r['vae_beta']}) below BC", f"{r['mean_return']:.1f} against {bc:.1f}",
+                  r["mean_return"] < bc)
+    curves = {c["variant"]: float(np.mean(c["final_per_seed"])) for c in ablation_curves()[1]["curves"]}
+    for part in ("no_wasserstein", "no_kl"):
+        if part in curves and "sail" in curves:
+            claim(f"half_cheetah-20: SAIL {FIGURE4A[part]} below SAIL", f"{curves[part]:.1f} against "
+                  f"{curves['sail']:.1f}", curves[part] < curves["sail"])
+    if not claims:
+        return "Not measured yet.\n", {"claims": []}
+    lines = ["| the paper's claim | measured (mean over seeds) | holds here |", "| --- | --- | --- |"]
+    lines += [f"| {c['claim']} | {c['measured']} | {'yes' if c['holds'] else 'no'} |" for c in claims]
+    return "\n".join(lines) + "\n", {"claims": claims}
+
+
 # ---- torch threads ----------------------------------------------------------------------------------------------
 def threads() -> tuple[str, dict]:
     """Seconds per SAIL iteration of the main job at 1 and 2 torch threads, alone and beside a busy process."""
@@ -569,7 +608,7 @@ def _standard_line(data: dict) -> str:
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
     "antmaze": antmaze, "mazes": mazes, "mismatch": mismatch, "refactor": refactor, "variants": variants, "rover": rover,
     "standard": standard, "vae_bc": vae_bc, "state_predictor_beta": state_predictor_beta,
-    "ablation_curves": ablation_curves,
+    "ablation_curves": ablation_curves, "paper_claims": paper_claims,
     "threads": threads, "headline": headline}
 
 

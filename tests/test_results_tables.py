@@ -55,3 +55,18 @@ def test_the_ablation_tables_and_figure_come_from_the_suite_summary(tmp_path, mo
     assert data["curves"][0]["curves"][1] == [[0, 25.0], [4096, 50.0]]
     tables.plot_ablation_curves(data, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_the_paper_claims_are_checked_against_the_tables(monkeypatch):
+    rows = [{"task": "hopper", "num_demos": 10, "method": m, "mean_return": v}
+            for m, v in (("sail", 50.0), ("bc", 60.0), ("sail_init", 40.0))]
+    monkeypatch.setattr(tables, "standard", lambda: ("", {"rows": rows}))
+    monkeypatch.setattr(tables, "vae_bc", lambda: ("", {"rows": [
+        {"task": "hopper", "vae_beta": None, "mean_return": 10.0}, {"task": "hopper", "vae_beta": 0.1, "mean_return": 11.0}]}))
+    monkeypatch.setattr(tables, "ablation_curves", lambda: ("", {"curves": [
+        {"variant": "sail", "final_per_seed": [5.0, 7.0]}, {"variant": "no_kl", "final_per_seed": [4.0]}]}))
+    _, data = tables.paper_claims()
+    assert [(c["claim"], c["holds"]) for c in data["claims"]] == [
+        ("hopper-10: SAIL final above BC", False), ("hopper-10: SAIL final at or above its init", True),
+        ("hopper-50: VAE-BC (beta 0.1) below BC", False),
+        ("half_cheetah-20: SAIL without the KL term below SAIL", True)]
