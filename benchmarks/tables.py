@@ -320,7 +320,8 @@ def standard() -> tuple[str, dict]:
         if (RESULTS / f"{name}.json").is_file():
             result = _load(name)
             for r in result["rows"]:
-                rows[(r["task"], r["num_demos"], r["method"])] = {**r, "source": name, "commit": result["commit"][:7]}
+                rows[(r["task"], r["num_demos"], r["method"])] = {**r, "source": name, "commit": result["commit"][:7],
+                                                                 "steps_per_cell": result["steps_per_cell"]}
     experts = []
     for body in EXPERTS:
         for where in ("xmorph/assets/experts", "benchmarks/experts"):  # shipped, else in training
@@ -597,12 +598,23 @@ def _speed_line() -> str:
 
 def _standard_line(data: dict) -> str:
     details = "[standard](docs/experiments/standard.md)"
-    finals = [r for r in data["rows"] if r["method"] == "sail"]
+    rows = {(r["task"], r["num_demos"], r["method"]): r for r in data["rows"]}
+    finals = [key for key in rows if key[2] == "sail"]
     if not finals:
         return f"| the paper's standard imitation benchmark (Table 1) | not measured yet | {details} |"
-    shown = "; ".join(f"{r['task']}-{r['num_demos']} {r['percent_of_expert']:.0f}% (paper "
-                      f"{percent_text(r['paper_percent_of_expert'])})" for r in finals)
-    return f"| the standard imitation benchmark, SAIL final, % of the expert's return | {shown} | {details} |"
+
+    def percent(task: str, count: int, method: str) -> str:
+        row = rows.get((task, count, method))
+        return "-" if row is None else f"{row['percent_of_expert']:.0f}%"
+
+    shown = "; ".join(f"{task}-{count} {percent(task, count, 'sail')} / {percent(task, count, 'sail_init')} / "
+                      f"{percent(task, count, 'bc')} (paper "
+                      f"{percent_text(rows[(task, count, 'sail')]['paper_percent_of_expert'])})"
+                      for task, count, _ in sorted(finals))
+    steps = {r["steps_per_cell"] for r in data["rows"] if isinstance(r.get("steps_per_cell"), int)}
+    budget = f" at {min(steps):,} env steps per cell" if steps else ""
+    return (f"| the standard imitation benchmark{budget}: SAIL final / its init / BC, % of the expert's return "
+            f"(paper's SAIL final) | {shown} | {details} |")
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
