@@ -74,6 +74,7 @@ def test_a_tiny_standard_suite_end_to_end(cli, tmp_path):
     assert all(np.isfinite(r["mean_return"]) and r["paper_return"] is None for r in rows.values())  # 2, 3: no figure
     sail = next(c for c in summary["cells"] if c["name"] == "swimmer-sail-d2-s0")
     assert sail["init_evaluation"]["mean_return"] == rows[(2, "sail_init")]["mean_return"]
+    assert sail["config"]["num_demos"] == 2  # the resolved config says how many demonstrations it learnt from
     assert (tmp_path / "suite" / "demos" / "xmorph" / "swimmer-expert-3-v0").is_dir()
     assert "| swimmer | 2 | sail_init |" in out
 
