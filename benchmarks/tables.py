@@ -24,6 +24,7 @@ from benchmarks.common import RESULTS
 from xmorph.assets import REFERENCE_DIR
 from xmorph.maze import get_maze
 from xmorph.registry import read_yaml
+from xmorph.sail.algorithm import SAILConfig
 from xmorph.suite import cells_table, percent_text, standard_markdown
 
 ROOT = RESULTS.parent.parent
@@ -338,6 +339,9 @@ def standard() -> tuple[str, dict]:
     lines += [f"| {e['task']} | {e['algorithm']} | {e['steps']:,} | {e['train_hours']:.1f} | {e['return']:.1f} +- "
               f"{e['std']:.1f} | `{e['where']}/` |" for e in experts]
     lines += ["", standard_markdown(list(rows.values())).rstrip("\n")]
+    sources = {r["source"] for r in rows.values()}
+    if sources:
+        lines += ["", *_summary_line(sources)]
     return "\n".join(lines) + "\n", {"experts": experts, "rows": list(rows.values())}
 
 
@@ -416,16 +420,22 @@ def state_predictor_beta() -> tuple[str, dict]:
     if not by_beta:
         return "Not measured yet.\n", {"rows": []}
     paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["state_predictor_beta"]["half_cheetah_20"]
-    lines = ["| beta | init (mean +- std over seeds) | final | paper (HalfCheetah-20) |", "| --- | --- | --- | --- |"]
+    lines = ["| beta | init (mean +- std over seeds) | final | env steps | paper (HalfCheetah-20) |",
+             "| --- | --- | --- | --- | --- |"]
     rows = []
     for beta in [b for b in BETAS if b in by_beta]:
         cells = by_beta[beta]
         init = [c["init_evaluation"]["mean_return"] for c in cells]
-        final = [c["evaluation"]["mean_return"] for c in cells]
+        # A cell that ended within the value network's warm-up never updated its policy: no final of its own.
+        trained = all(c["config"]["iterations"] > c["config"].get("value_warmup", SAILConfig().value_warmup)
+                      for c in cells)
+        final = [c["evaluation"]["mean_return"] for c in cells] if trained else None
+        steps = int(np.mean([c["env_steps"] for c in cells])) if trained else 0
         rows.append({"beta": beta, "seeds": [c["config"]["seed"] for c in cells], "init_per_seed": init,
-                     "final_per_seed": final, "paper_return": paper[beta]})
+                     "final_per_seed": final, "env_steps": steps, "paper_return": paper[beta]})
+        shown = f"{np.mean(final):.1f} +- {np.std(final):.1f}" if trained else "- (init only)"
         lines.append(f"| {'MLP (none)' if beta is None else beta} | {np.mean(init):.1f} +- {np.std(init):.1f} "
-                     f"({len(cells)}) | {np.mean(final):.1f} +- {np.std(final):.1f} | {paper[beta]:.1f} |")
+                     f"({len(cells)}) | {shown} | {steps:,} | {paper[beta]:.1f} |")
     lines += ["", *_summary_line({c["source"] for cells in by_beta.values() for c in cells})]
     return "\n".join(lines) + "\n", {"rows": rows}
 

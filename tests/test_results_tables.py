@@ -35,7 +35,8 @@ def test_the_ablation_tables_and_figure_come_from_the_suite_summary(tmp_path, mo
     import json
 
     def cell(variant, seed, final, config, init=None):
-        c = {"variant": variant, "config": {"seed": seed, "beta": 0.05, "steps_per_iteration": 2048, **config},
+        c = {"variant": variant, "config": {"seed": seed, "beta": 0.05, "steps_per_iteration": 2048, "iterations": 2,
+                                            "value_warmup": 1, **config},
              "evaluation": {"mean_return": final}, "env_steps": 4096,
              "learning_curve": [[0, final / 2], [2, final]]}
         return {**c, "init_evaluation": {"mean_return": init}} if init is not None else c
@@ -49,7 +50,7 @@ def test_the_ablation_tables_and_figure_come_from_the_suite_summary(tmp_path, mo
     monkeypatch.setattr(tables, "ABLATION_SOURCES", ["abl"])
     markdown, data = tables.state_predictor_beta()
     assert [r["beta"] for r in data["rows"]] == [0.2, 0.05, None]
-    assert "| 0.05 | 30.0 +- 10.0 (2) | 40.0 +- 10.0 | 2215.7 |" in markdown and "| MLP (none) | 3.0" in markdown
+    assert "| 0.05 | 30.0 +- 10.0 (2) | 40.0 +- 10.0 | 4,096 | 2215.7 |" in markdown and "| MLP (none) | 3.0" in markdown
     markdown, data = tables.ablation_curves()
     assert [c["variant"] for c in data["curves"]] == ["sail", "no_kl"]
     assert data["curves"][0]["curves"][1] == [[0, 25.0], [4096, 50.0]]
