@@ -415,7 +415,7 @@ def state_predictor_beta() -> tuple[str, dict]:
     groups = _ablation_cells()
     by_beta: dict[Any, list[dict]] = {}
     for cell in groups.get("table3", []) + groups.get("sail", []) + groups.get("table3_mlp", []):
-        beta = None if cell["config"].get("predictor") == "mlp" else cell["config"]["beta"]
+        beta = None if cell["config"].get("predictor") == "mlp" else cell["config"].get("beta", SAILConfig().beta)
         by_beta.setdefault(beta, []).append(cell)
     if not by_beta:
         return "Not measured yet.\n", {"rows": []}
@@ -450,7 +450,7 @@ def ablation_curves() -> tuple[str, dict]:
     found = [g for g in FIGURE4A if groups.get(g)]
     if not found:
         return "Not measured yet.\n", {"curves": []}
-    lines = ["| variant | final return (mean +- std over seeds) | best evaluation on the way | env steps |",
+    lines = ["| variant | final return (mean +- std over seeds) | best on the learning curve | env steps |",
              "| --- | --- | --- | --- |"]
     curves = []
     for g in found:
@@ -478,7 +478,7 @@ def plot_ablation_curves(data: dict, path: Path) -> None:
         steps = [s for s, _ in curve["curves"][0]]
         mean = np.mean([[r for _, r in c] for c in curve["curves"]], axis=0)
         ax.plot(steps, mean, label=curve["label"])
-    ax.set(xlabel="env steps", ylabel="return (20 episodes)", title="HalfCheetah-20: SAIL and its ablations")
+    ax.set(xlabel="env steps", ylabel="return (mean over evaluation episodes)", title="HalfCheetah-20: SAIL and its ablations")
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})
