@@ -615,7 +615,7 @@ def _standard_line(data: dict) -> str:
 
     def percent(task: str, count: int, method: str) -> str:
         row = rows.get((task, count, method))
-        return "-" if row is None else f"{row['percent_of_expert']:.0f}%"
+        return "-" if row is None else f"{round(row['percent_of_expert'])}%"  # an int: no "-0%"
 
     shown = "; ".join(f"{task}-{count} {percent(task, count, 'sail')} / {percent(task, count, 'sail_init')} / "
                       f"{percent(task, count, 'bc')} (paper "
