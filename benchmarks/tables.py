@@ -307,7 +307,7 @@ def rover() -> tuple[str, dict]:
 
 
 # ---- the standard imitation benchmark --------------------------------------------------------------------------
-STANDARD_SOURCES = ["standard_table1_demos10", "standard_table1_hopper50", "standard_table1"]
+STANDARD_SOURCES = ["standard_table1"]
 """`xmorph suite standard` summaries (benchmarks/results/<name>.json), later ones replacing a row of the same
 (task, demonstrations, method)."""
 EXPERTS = ("swimmer", "ant", "hopper", "half_cheetah", "walker2d")
