@@ -392,6 +392,7 @@ ABLATION_SOURCES = ["standard_table3", "standard_figure4a"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
 HalfCheetah-20, Table 3's groups (table3, table3_mlp) and Figure 4a's (sail, no_wasserstein, no_kl)."""
 BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
+SAIL_DEFAULTS = SAILConfig()  # what a cell's config leaves out
 
 
 def _ablation_cells() -> dict[str, list[dict]]:
@@ -405,8 +406,12 @@ def _ablation_cells() -> dict[str, list[dict]]:
 
 
 def _summary_line(sources: set[str]) -> list[str]:
-    return [f"From `{_load(n)['command']}` at {_load(n)['commit'][:7]} ({_load(n)['machine']['cpu_model']})."
-            for n in sorted(sources)]
+    """A line per summary: the command that made it, its commit and machine."""
+    lines = []
+    for name in sorted(sources):
+        summary = _load(name)
+        lines.append(f"From `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).")
+    return lines
 
 
 def state_predictor_beta() -> tuple[str, dict]:
@@ -415,7 +420,7 @@ def state_predictor_beta() -> tuple[str, dict]:
     groups = _ablation_cells()
     by_beta: dict[Any, list[dict]] = {}
     for cell in groups.get("table3", []) + groups.get("sail", []) + groups.get("table3_mlp", []):
-        beta = None if cell["config"].get("predictor") == "mlp" else cell["config"].get("beta", SAILConfig().beta)
+        beta = None if cell["config"].get("predictor") == "mlp" else cell["config"].get("beta", SAIL_DEFAULTS.beta)
         by_beta.setdefault(beta, []).append(cell)
     if not by_beta:
         return "Not measured yet.\n", {"rows": []}
@@ -427,7 +432,7 @@ def state_predictor_beta() -> tuple[str, dict]:
         cells = by_beta[beta]
         init = [c["init_evaluation"]["mean_return"] for c in cells]
         # A cell that ended within the value network's warm-up never updated its policy: no final of its own.
-        trained = all(c["config"]["iterations"] > c["config"].get("value_warmup", SAILConfig().value_warmup)
+        trained = all(c["config"]["iterations"] > c["config"].get("value_warmup", SAIL_DEFAULTS.value_warmup)
                       for c in cells)
         final = [c["evaluation"]["mean_return"] for c in cells] if trained else None
         steps = int(np.mean([c["env_steps"] for c in cells])) if trained else 0
@@ -478,7 +483,8 @@ def plot_ablation_curves(data: dict, path: Path) -> None:
         steps = [s for s, _ in curve["curves"][0]]
         mean = np.mean([[r for _, r in c] for c in curve["curves"]], axis=0)
         ax.plot(steps, mean, label=curve["label"])
-    ax.set(xlabel="env steps", ylabel="return (mean over evaluation episodes)", title="HalfCheetah-20: SAIL and its ablations")
+    ax.set(xlabel="env steps", ylabel="return (mean over evaluation episodes)",
+           title="HalfCheetah-20: SAIL and its ablations")
     ax.legend()
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})

@@ -50,7 +50,8 @@ def test_the_ablation_tables_and_figure_come_from_the_suite_summary(tmp_path, mo
     monkeypatch.setattr(tables, "ABLATION_SOURCES", ["abl"])
     markdown, data = tables.state_predictor_beta()
     assert [r["beta"] for r in data["rows"]] == [0.2, 0.05, None]
-    assert "| 0.05 | 30.0 +- 10.0 (2) | 40.0 +- 10.0 | 4,096 | 2215.7 |" in markdown and "| MLP (none) | 3.0" in markdown
+    assert "| 0.05 | 30.0 +- 10.0 (2) | 40.0 +- 10.0 | 4,096 | 2215.7 |" in markdown
+    assert "| MLP (none) | 3.0" in markdown
     markdown, data = tables.ablation_curves()
     assert [c["variant"] for c in data["curves"]] == ["sail", "no_kl"]
     assert data["curves"][0]["curves"][1] == [[0, 25.0], [4096, 50.0]]
@@ -63,7 +64,8 @@ def test_the_paper_claims_are_checked_against_the_tables(monkeypatch):
             for m, v in (("sail", 50.0), ("bc", 60.0), ("sail_init", 40.0))]
     monkeypatch.setattr(tables, "standard", lambda: ("", {"rows": rows}))
     monkeypatch.setattr(tables, "vae_bc", lambda: ("", {"rows": [
-        {"task": "hopper", "vae_beta": None, "mean_return": 10.0}, {"task": "hopper", "vae_beta": 0.1, "mean_return": 11.0}]}))
+        {"task": "hopper", "vae_beta": None, "mean_return": 10.0},
+        {"task": "hopper", "vae_beta": 0.1, "mean_return": 11.0}]}))
     monkeypatch.setattr(tables, "ablation_curves", lambda: ("", {"curves": [
         {"variant": "sail", "final_per_seed": [5.0, 7.0]}, {"variant": "no_kl", "final_per_seed": [4.0]}]}))
     _, data = tables.paper_claims()

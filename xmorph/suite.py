@@ -370,8 +370,8 @@ def experiment_cells(groups: list[dict[str, Any]], demos: dict[tuple[str, int], 
                                                                       g["seeds"]):
             base: dict[str, Any] = {_body_field(method): imitator, "seed": seed}
             if g["demos"] == "expert":
-                expert = expert_body(imitator)
-                base.update(expert=expert, maze=None, demos=demos[(expert, _expert_demos(g))], num_demos=_expert_demos(g))
+                expert, count = expert_body(imitator), _expert_demos(g)
+                base.update(expert=expert, maze=None, demos=demos[(expert, count)], num_demos=count)
             else:
                 base.update({k: g[k] for k in ("expert", "num_demos") if g.get(k) is not None})
                 if g["demos"] != "generated":
