@@ -307,9 +307,10 @@ def rover() -> tuple[str, dict]:
 
 
 # ---- the standard imitation benchmark --------------------------------------------------------------------------
-STANDARD_SOURCES = ["standard_table1"]
-"""`xmorph suite standard` summaries (benchmarks/results/<name>.json), later ones replacing a row of the same
-(task, demonstrations, method)."""
+STANDARD_SOURCES = ["standard_table1", "standard_appendix_swimmer", "standard_appendix_walker2d"]
+"""`xmorph suite standard` (and appendix) summaries (benchmarks/results/<name>.json), later ones replacing a row
+of the same (task, demonstrations, method)."""
+TABLE1_TASKS = ("half_cheetah", "hopper")  # the tasks of the paper's Table 1, where its claims are made
 EXPERTS = ("swimmer", "ant", "hopper", "half_cheetah", "walker2d")
 
 
@@ -388,7 +389,7 @@ def vae_bc() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
-ABLATION_SOURCES = ["standard_table3", "standard_figure4a"]
+ABLATION_SOURCES = ["standard_table3", "standard_figure4a", "standard_figure4a_seed1"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
 HalfCheetah-20, Table 3's groups (table3, table3_mlp) and Figure 4a's (sail, no_wasserstein, no_kl)."""
 BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
@@ -502,7 +503,7 @@ def paper_claims() -> tuple[str, dict]:
 
     rows = {(r["task"], r["num_demos"], r["method"]): r["mean_return"] for r in standard()[1]["rows"]}
     for task in sorted({t for t, _, _ in rows}):
-        if (task, 10, "sail") in rows and (task, 10, "bc") in rows:
+        if task in TABLE1_TASKS and (task, 10, "sail") in rows and (task, 10, "bc") in rows:
             sail, bc = rows[(task, 10, "sail")], rows[(task, 10, "bc")]
             claim(f"{task}-10: SAIL final above BC", f"{sail:.1f} against {bc:.1f}", sail > bc)
         for count in sorted({c for t, c, m in rows if t == task and m == "sail_init"}):
@@ -615,7 +616,7 @@ def _speed_line() -> str:
 def _standard_line(data: dict) -> str:
     details = "[standard](docs/experiments/standard.md)"
     rows = {(r["task"], r["num_demos"], r["method"]): r for r in data["rows"]}
-    finals = [key for key in rows if key[2] == "sail"]
+    finals = [key for key in rows if key[2] == "sail" and key[0] in TABLE1_TASKS]  # the appendix's: its page
     if not finals:
         return f"| the paper's standard imitation benchmark (Table 1) | not measured yet | {details} |"
 
@@ -627,9 +628,10 @@ def _standard_line(data: dict) -> str:
                       f"{percent(task, count, 'bc')} (paper "
                       f"{percent_text(rows[(task, count, 'sail')]['paper_percent_of_expert'])})"
                       for task, count, _ in sorted(finals))
-    steps = {r["steps_per_cell"] for r in data["rows"] if isinstance(r.get("steps_per_cell"), int)}
+    steps = {r["steps_per_cell"] for r in data["rows"]
+             if r["task"] in TABLE1_TASKS and isinstance(r.get("steps_per_cell"), int)}
     budget = f" at {min(steps):,} env steps per cell" if steps else ""
-    return (f"| the standard imitation benchmark{budget}: SAIL final / its init / BC, % of the expert's return "
+    return (f"| the standard imitation benchmark (Table 1){budget}: SAIL final / its init / BC, % of the expert's return "
             f"(paper's SAIL final) | {shown} | {details} |")
 
 
