@@ -389,20 +389,23 @@ def vae_bc() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
-ABLATION_SOURCES = ["standard_table3", "standard_figure4a", "standard_figure4a_seed1"]
+ABLATION_SOURCES = ["standard_table3", "standard_table3_finals", "standard_figure4a", "standard_figure4a_seed1"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
-HalfCheetah-20, Table 3's groups (table3, table3_mlp) and Figure 4a's (sail, no_wasserstein, no_kl)."""
+HalfCheetah-20, Table 3's groups (table3, table3_mlp) and Figure 4a's (sail, no_wasserstein, no_kl); a later
+summary's cell replaces an earlier one's of the same name (an init-only cell by one trained to its budget)."""
 BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
 SAIL_DEFAULTS = SAILConfig()  # what a cell's config leaves out
 
 
 def _ablation_cells() -> dict[str, list[dict]]:
     """The ablation summaries' cells by the group they came from (its label: table3, sail, no_kl, ...)."""
-    groups: dict[str, list[dict]] = {}
+    cells: dict[str, dict] = {}
     for name in ABLATION_SOURCES:
         if (RESULTS / f"{name}.json").is_file():
-            for cell in _load(name)["cells"]:
-                groups.setdefault(cell["variant"].split("-")[0], []).append({**cell, "source": name})
+            cells.update({cell["name"]: {**cell, "source": name} for cell in _load(name)["cells"]})
+    groups: dict[str, list[dict]] = {}
+    for cell in cells.values():
+        groups.setdefault(cell["variant"].split("-")[0], []).append(cell)
     return groups
 
 
