@@ -389,9 +389,10 @@ def vae_bc() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
-ABLATION_SOURCES = ["standard_table3", "standard_table3_finals", "standard_figure4a", "standard_figure4a_seed1"]
+ABLATION_SOURCES = ["standard_table3", "standard_table3_half_cheetah50", "standard_table3_heavy_ant",
+                    "standard_table3_finals", "standard_figure4a", "standard_figure4a_seed1"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
-HalfCheetah-20, Table 3's groups (table3, table3_mlp) and Figure 4a's (sail, no_wasserstein, no_kl); a later
+HalfCheetah and the heavy ant, Table 3's groups (table3..., table3_50..., table3_heavy_ant...) and Figure 4a's (sail, no_wasserstein, no_kl); a later
 summary's cell replaces an earlier one's of the same name (an init-only cell by one trained to its budget)."""
 BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
 SAIL_DEFAULTS = SAILConfig()  # what a cell's config leaves out
@@ -418,35 +419,59 @@ def _summary_line(sources: set[str]) -> list[str]:
     return lines
 
 
+TABLE3_COLUMNS = [  # (the paper's column, our groups, init or final); the paper has no HalfCheetah final
+    ("half_cheetah_50", "HalfCheetah-50 init", ("table3_50", "table3_50_mlp"), "init"),
+    ("half_cheetah_20", "HalfCheetah-20 init", ("table3", "sail", "table3_mlp"), "init"),
+    (None, "HalfCheetah-20 final", ("table3", "sail", "table3_mlp"), "final"),
+    ("heavy_ant_init", "HeavyAnt init", ("table3_heavy_ant", "table3_heavy_ant_mlp"), "init"),
+    ("heavy_ant_final", "HeavyAnt final", ("table3_heavy_ant", "table3_heavy_ant_mlp"), "final")]
+
+
+def _trained(cell: dict) -> bool:
+    """Whether a cell updated its policy (it ran past the value network's warm-up): else it has no final."""
+    return cell["config"]["iterations"] > cell["config"].get("value_warmup", SAIL_DEFAULTS.value_warmup)
+
+
 def state_predictor_beta() -> tuple[str, dict]:
-    """The paper's Table 3 on HalfCheetah-20: SAIL's init and final return at each beta of the state predictor's
-    beta-VAE and with a plain MLP predictor, beside the paper's figure."""
+    """The paper's Table 3: SAIL's init (and final) return at each beta of the state predictor's beta-VAE and with
+    a plain MLP predictor, on HalfCheetah-50, HalfCheetah-20 and the heavy ant, the paper's figure beside each."""
     groups = _ablation_cells()
-    by_beta: dict[Any, list[dict]] = {}
-    for cell in groups.get("table3", []) + groups.get("sail", []) + groups.get("table3_mlp", []):
-        beta = None if cell["config"].get("predictor") == "mlp" else cell["config"].get("beta", SAIL_DEFAULTS.beta)
-        by_beta.setdefault(beta, []).append(cell)
-    if not by_beta:
+    paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["state_predictor_beta"]
+    columns, rows, steps, sources = [], [], {}, set()
+    for key, label, labels, part in TABLE3_COLUMNS:
+        by_beta: dict[Any, list[dict]] = {}
+        for cell in (c for g in labels for c in groups.get(g, []) if part == "init" or _trained(c)):
+            beta = None if cell["config"].get("predictor") == "mlp" else cell["config"].get("beta", SAIL_DEFAULTS.beta)
+            by_beta.setdefault(beta, []).append(cell)
+        if not by_beta:
+            continue
+        columns.append(label)
+        for beta, cells in by_beta.items():
+            values = [c["init_evaluation" if part == "init" else "evaluation"]["mean_return"] for c in cells]
+            rows.append({"column": label, "beta": beta, "seeds": [c["config"]["seed"] for c in cells],
+                         "per_seed": values, "mean_return": float(np.mean(values)), "std_return": float(np.std(values)),
+                         "paper_return": paper[key][beta] if key else None})
+            sources.update(c["source"] for c in cells)
+            if part == "final":
+                steps[label] = int(np.mean([c["env_steps"] for c in cells]))
+    if not rows:
         return "Not measured yet.\n", {"rows": []}
-    paper = read_yaml(REFERENCE_DIR / "ablations.yaml")["state_predictor_beta"]["half_cheetah_20"]
-    lines = ["| beta | init (mean +- std over seeds) | final | env steps | paper (HalfCheetah-20) |",
-             "| --- | --- | --- | --- | --- |"]
-    rows = []
-    for beta in [b for b in BETAS if b in by_beta]:
-        cells = by_beta[beta]
-        init = [c["init_evaluation"]["mean_return"] for c in cells]
-        # A cell that ended within the value network's warm-up never updated its policy: no final of its own.
-        trained = all(c["config"]["iterations"] > c["config"].get("value_warmup", SAIL_DEFAULTS.value_warmup)
-                      for c in cells)
-        final = [c["evaluation"]["mean_return"] for c in cells] if trained else None
-        steps = int(np.mean([c["env_steps"] for c in cells])) if trained else 0
-        rows.append({"beta": beta, "seeds": [c["config"]["seed"] for c in cells], "init_per_seed": init,
-                     "final_per_seed": final, "env_steps": steps, "paper_return": paper[beta]})
-        shown = f"{np.mean(final):.1f} +- {np.std(final):.1f}" if trained else "- (init only)"
-        lines.append(f"| {'MLP (none)' if beta is None else beta} | {np.mean(init):.1f} +- {np.std(init):.1f} "
-                     f"({len(cells)}) | {shown} | {steps:,} | {paper[beta]:.1f} |")
-    lines += ["", *_summary_line({c["source"] for cells in by_beta.values() for c in cells})]
-    return "\n".join(lines) + "\n", {"rows": rows}
+    found = {(r["column"], r["beta"]): r for r in rows}
+
+    def shown(r: dict | None) -> str:
+        if r is None:
+            return "-"
+        ours = f"{r['mean_return']:.1f} +- {r['std_return']:.1f} ({len(r['per_seed'])})"
+        return ours if r["paper_return"] is None else f"{ours} [{r['paper_return']:.1f}]"
+
+    lines = [f"| beta | {' | '.join(columns)} |", "| --- |" + " --- |" * len(columns)]
+    lines += [f"| {'MLP (none)' if beta is None else beta} | "
+              f"{' | '.join(shown(found.get((c, beta))) for c in columns)} |"
+              for beta in BETAS if any((c, beta) in found for c in columns)]
+    lines += ["", "Mean +- std over seeds (the number of seeds), the paper's figure in brackets; "
+              + "; ".join(f"{label} after {n:,} env steps" for label, n in steps.items())
+              + ("." if steps else "inits only."), "", *_summary_line(sources)]
+    return "\n".join(lines) + "\n", {"columns": columns, "rows": rows, "final_env_steps": steps}
 
 
 FIGURE4A = {"sail": "SAIL", "no_wasserstein": "without the Wasserstein reward", "no_kl": "without the KL term"}

@@ -31,27 +31,35 @@ def test_the_generator_rewrites_a_stale_embedded_table(tmp_path, monkeypatch):
 
 
 def test_the_ablation_tables_and_figure_come_from_the_suite_summary(tmp_path, monkeypatch):
-    """Table 3's rows (a beta per row, the MLP last) and Figure 4a's curves (in env steps) from one summary."""
+    """Table 3's rows (a beta per row, the MLP last; a column per task and part) and Figure 4a's curves (in env
+    steps) from the suite summaries, a later summary's cell replacing an earlier one's of the same name."""
     import json
 
-    def cell(variant, seed, final, config, init=None):
-        c = {"variant": variant, "config": {"seed": seed, "beta": 0.05, "steps_per_iteration": 2048, "iterations": 2,
-                                            "value_warmup": 1, **config},
+    def cell(variant, seed, final, config, init=None, iterations=2):
+        c = {"name": f"{variant}-s{seed}", "variant": variant,
+             "config": {"seed": seed, "beta": 0.05, "steps_per_iteration": 2048, "iterations": iterations,
+                        "value_warmup": 1, **config},
              "evaluation": {"mean_return": final}, "env_steps": 4096,
              "learning_curve": [[0, final / 2], [2, final]]}
         return {**c, "init_evaluation": {"mean_return": init}} if init is not None else c
 
-    cells = [cell("table3-beta=0.2", 0, 10.0, {"beta": 0.2}, init=5.0), cell("sail", 0, 30.0, {}, init=20.0),
-             cell("sail", 1, 50.0, {}, init=40.0), cell("table3_mlp", 0, 7.0, {"predictor": "mlp"}, init=3.0),
-             cell("no_kl", 0, 1.0, {})]
-    (tmp_path / "abl.json").write_text(json.dumps({"cells": cells, "command": "xmorph suite x", "commit": "abc1234f",
-                                                   "machine": {"cpu_model": "cpu"}}))
+    def summary(name, cells):
+        (tmp_path / f"{name}.json").write_text(json.dumps({"cells": cells, "command": "xmorph suite x",
+                                                           "commit": "abc1234f", "machine": {"cpu_model": "cpu"}}))
+
+    summary("inits", [cell("table3-beta=0.2", 0, 5.0, {"beta": 0.2}, init=5.0, iterations=1),
+                      cell("table3_heavy_ant-beta=0.1", 0, 8.0, {"beta": 0.1}, init=8.0, iterations=1)])
+    summary("abl", [cell("table3-beta=0.2", 0, 10.0, {"beta": 0.2}, init=5.0), cell("sail", 0, 30.0, {}, init=20.0),
+                    cell("sail", 1, 50.0, {}, init=40.0), cell("table3_mlp", 0, 7.0, {"predictor": "mlp"}, init=3.0),
+                    cell("no_kl", 0, 1.0, {})])
     monkeypatch.setattr(tables, "RESULTS", tmp_path)
-    monkeypatch.setattr(tables, "ABLATION_SOURCES", ["abl"])
+    monkeypatch.setattr(tables, "ABLATION_SOURCES", ["inits", "abl"])
     markdown, data = tables.state_predictor_beta()
-    assert [r["beta"] for r in data["rows"]] == [0.2, 0.05, None]
-    assert "| 0.05 | 30.0 +- 10.0 (2) | 40.0 +- 10.0 | 4,096 | 2215.7 |" in markdown
-    assert "| MLP (none) | 3.0" in markdown
+    assert data["columns"] == ["HalfCheetah-20 init", "HalfCheetah-20 final", "HeavyAnt init"]
+    assert "| 0.05 | 30.0 +- 10.0 (2) [2215.7] | 40.0 +- 10.0 (2) | - |" in markdown
+    assert "| 0.2 | 5.0 +- 0.0 (1) [1289.2] | 10.0 +- 0.0 (1) | - |" in markdown  # the trained cell replaced it
+    assert "| 0.1 | - | - | 8.0 +- 0.0 (1) [1219.3] |" in markdown
+    assert markdown.index("| 0.05 |") < markdown.index("| MLP (none) | 3.0 +- 0.0 (1) [1123.8] | 7.0")
     markdown, data = tables.ablation_curves()
     assert [c["variant"] for c in data["curves"]] == ["sail", "no_kl"]
     assert data["curves"][0]["curves"][1] == [[0, 25.0], [4096, 50.0]]
