@@ -75,6 +75,7 @@ def test_a_tiny_standard_suite_end_to_end(cli, tmp_path):
     sail = next(c for c in summary["cells"] if c["name"] == "swimmer-sail-d2-s0")
     assert sail["init_evaluation"]["mean_return"] == rows[(2, "sail_init")]["mean_return"]
     assert sail["config"]["num_demos"] == 2  # the resolved config says how many demonstrations it learnt from
+    assert all(c["train_seconds"] > 0 for c in summary["cells"])  # BC, offline, by its learn()'s wall clock
     assert (tmp_path / "suite" / "demos" / "xmorph" / "swimmer-expert-3-v0").is_dir()
     assert "| swimmer | 2 | sail_init |" in out
 

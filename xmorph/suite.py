@@ -98,7 +98,9 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
     if done.is_file():
         return json.loads(done.read_text())
     model = _model(cell)
+    started = time.perf_counter()
     model.learn(run_dir=run_dir, resume=(run_dir / "config.yaml").is_file(), progress=False)
+    wall = time.perf_counter() - started
     cfg = model.config
     task = make_task(_cell_body(cell.config), cfg.maze, eval_envs=getattr(cfg, "num_envs", 1))
     result = {"name": cell.name, "method": cell.method, "variant": cell.variant, "config": cell.config}
@@ -109,9 +111,11 @@ def run_cell(cell: Cell, root: str | Path) -> dict[str, Any]:
             result["init_evaluation"] = task.evaluate(Actor(load_policy_module(pretrained)), cell.eval_episodes)
     finally:
         task.close()
-    timings = getattr(model, "timings", {})  # seconds per phase, kept across a resume; collect_in_env is in collect
-    result.update(env_steps=getattr(model, "env_steps", 0),
-                  train_seconds=float(sum(v for k, v in timings.items() if k != "collect_in_env")),
+    # Seconds per phase, kept across a resume (collect_in_env is within collect); a method that keeps no phases
+    # (BC, offline) is timed by the wall clock of its learn().
+    timings = getattr(model, "timings", {})
+    train_seconds = sum(v for k, v in timings.items() if k != "collect_in_env") if timings else wall
+    result.update(env_steps=getattr(model, "env_steps", 0), train_seconds=float(train_seconds),
                   learning_curve=learning_curve(run_dir))
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(done, json.dumps(result, indent=2) + "\n")
