@@ -415,7 +415,7 @@ def _summary_line(sources: set[str]) -> list[str]:
     lines = []
     for name in sorted(sources):
         summary = _load(name)
-        lines.append(f"From `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).")
+        lines.append(f"From `{summary['command']}` at {summary['commit'][:7]} ({summary['machine']['cpu_model']}).  ")
     return lines
 
 
