@@ -522,8 +522,9 @@ def plot_ablation_curves(data: dict, path: Path) -> None:
 
 def paper_claims() -> tuple[str, dict]:
     """The paper's claims on its standard benchmark, each checked against the measured tables: SAIL's final
-    policy above BC at 10 demonstrations, SAIL's final at or above its init, VAE-BC below BC, and each ablation
-    that removes a part of SAIL below the whole."""
+    policy above BC at 10 demonstrations, SAIL's final at or above its init, VAE-BC below BC, the beta-VAE state
+    predictor above the plain MLP ("in all settings", at its best beta), and each ablation that removes a part of
+    SAIL below the whole."""
     claims = []
 
     def claim(text: str, ours: str, holds: bool) -> None:
@@ -543,6 +544,13 @@ def paper_claims() -> tuple[str, dict]:
         for r in (r for r in vae if r["task"] == task and r["vae_beta"] is not None):
             claim(f"{task}-50: VAE-BC (beta {r['vae_beta']}) below BC", f"{r['mean_return']:.1f} against {bc:.1f}",
                   r["mean_return"] < bc)
+    table3 = state_predictor_beta()[1]["rows"]
+    for column in dict.fromkeys(r["column"] for r in table3):
+        here = {r["beta"]: r["mean_return"] for r in table3 if r["column"] == column}
+        vae = max((b for b in here if b is not None), key=here.get, default=None)
+        if vae is not None and None in here:
+            claim(f"Table 3, {column}: the best beta-VAE (beta {vae}) above the plain MLP",
+                  f"{here[vae]:.1f} against {here[None]:.1f}", here[vae] > here[None])
     curves = {c["variant"]: float(np.mean(c["final_per_seed"])) for c in ablation_curves()[1]["curves"]}
     for part in ("no_wasserstein", "no_kl"):
         if part in curves and "sail" in curves:

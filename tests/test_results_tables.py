@@ -74,10 +74,13 @@ def test_the_paper_claims_are_checked_against_the_tables(monkeypatch):
     monkeypatch.setattr(tables, "vae_bc", lambda: ("", {"rows": [
         {"task": "hopper", "vae_beta": None, "mean_return": 10.0},
         {"task": "hopper", "vae_beta": 0.1, "mean_return": 11.0}]}))
+    monkeypatch.setattr(tables, "state_predictor_beta", lambda: ("", {"rows": [
+        {"column": "HeavyAnt init", "beta": b, "mean_return": v} for b, v in ((0.1, 9.0), (0.2, 3.0), (None, 5.0))]}))
     monkeypatch.setattr(tables, "ablation_curves", lambda: ("", {"curves": [
         {"variant": "sail", "final_per_seed": [5.0, 7.0]}, {"variant": "no_kl", "final_per_seed": [4.0]}]}))
     _, data = tables.paper_claims()
     assert [(c["claim"], c["holds"]) for c in data["claims"]] == [
         ("hopper-10: SAIL final above BC", False), ("hopper-10: SAIL final at or above its init", True),
         ("hopper-50: VAE-BC (beta 0.1) below BC", False),
+        ("Table 3, HeavyAnt init: the best beta-VAE (beta 0.1) above the plain MLP", True),
         ("half_cheetah-20: SAIL without the KL term below SAIL", True)]
