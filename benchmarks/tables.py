@@ -307,8 +307,7 @@ def rover() -> tuple[str, dict]:
 
 
 # ---- the standard imitation benchmark --------------------------------------------------------------------------
-STANDARD_SOURCES = ["standard_table1", "standard_appendix_swimmer", "standard_appendix_walker2d",
-                    "standard_appendix_walker2d_sail"]
+STANDARD_SOURCES = ["standard_table1", "standard_appendix_swimmer", "standard_appendix_walker2d"]
 """`xmorph suite standard` (and appendix) summaries (benchmarks/results/<name>.json), later ones replacing a row
 of the same (task, demonstrations, method)."""
 TABLE1_TASKS = ("half_cheetah", "hopper")  # the tasks of the paper's Table 1, where its claims are made
