@@ -390,10 +390,11 @@ def vae_bc() -> tuple[str, dict]:
 
 
 ABLATION_SOURCES = ["standard_table3", "standard_table3_half_cheetah50", "standard_table3_heavy_ant",
-                    "standard_table3_finals", "standard_figure4a", "standard_figure4a_seed1"]
+                    "standard_figure4a", "standard_figure4a_seed1"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
-HalfCheetah and the heavy ant, Table 3's groups (table3..., table3_50..., table3_heavy_ant...) and Figure 4a's (sail, no_wasserstein, no_kl); a later
-summary's cell replaces an earlier one's of the same name (an init-only cell by one trained to its budget)."""
+HalfCheetah and the heavy ant, Table 3's groups (table3..., table3_50..., table3_heavy_ant...) and Figure 4a's
+(sail, no_wasserstein, no_kl); a later summary's cell replaces an earlier one's of the same name (an init-only
+cell by one trained to its budget)."""
 BETAS = (0.2, 0.15, 0.1, 0.05, 0.01, 0.005, None)  # Table 3's columns; None is the plain MLP
 SAIL_DEFAULTS = SAILConfig()  # what a cell's config leaves out
 
@@ -651,8 +652,9 @@ def _speed_line() -> str:
 
 def _standard_line(data: dict) -> str:
     details = "[standard](docs/experiments/standard.md)"
-    rows = {(r["task"], r["num_demos"], r["method"]): r for r in data["rows"]}
-    finals = [key for key in rows if key[2] == "sail" and key[0] in TABLE1_TASKS]  # the appendix's: its page
+    table1 = [r for r in data["rows"] if r["task"] in TABLE1_TASKS]  # the appendix's rows: on its page
+    rows = {(r["task"], r["num_demos"], r["method"]): r for r in table1}
+    finals = [key for key in rows if key[2] == "sail"]
     if not finals:
         return f"| the paper's standard imitation benchmark (Table 1) | not measured yet | {details} |"
 
@@ -664,11 +666,10 @@ def _standard_line(data: dict) -> str:
                       f"{percent(task, count, 'bc')} (paper "
                       f"{percent_text(rows[(task, count, 'sail')]['paper_percent_of_expert'])})"
                       for task, count, _ in sorted(finals))
-    steps = {r["steps_per_cell"] for r in data["rows"]
-             if r["task"] in TABLE1_TASKS and isinstance(r.get("steps_per_cell"), int)}
+    steps = {r["steps_per_cell"] for r in table1 if isinstance(r.get("steps_per_cell"), int)}
     budget = f" at {min(steps):,} env steps per cell" if steps else ""
-    return (f"| the standard imitation benchmark (Table 1){budget}: SAIL final / its init / BC, % of the expert's return "
-            f"(paper's SAIL final) | {shown} | {details} |")
+    return (f"| the standard imitation benchmark (Table 1){budget}: SAIL final / its init / BC, % of the expert's "
+            f"return (paper's SAIL final) | {shown} | {details} |")
 
 
 TABLES: dict[str, Callable[[], tuple[str, dict]]] = {
