@@ -390,7 +390,7 @@ def vae_bc() -> tuple[str, dict]:
 
 
 ABLATION_SOURCES = ["standard_table3", "standard_table3_seed1", "standard_table3_half_cheetah50",
-                    "standard_table3_heavy_ant", "standard_table3_heavy_ant_final", "standard_figure4a",
+                    "standard_table3_heavy_ant_final", "standard_figure4a",
                     "standard_figure4a_seed1"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
 HalfCheetah and the heavy ant, Table 3's groups (table3..., table3_50..., table3_heavy_ant...) and Figure 4a's
@@ -553,6 +553,14 @@ def paper_claims() -> tuple[str, dict]:
         if vae is not None and None in here:
             claim(f"Table 3, {column}: the best beta-VAE (beta {vae}) above the plain MLP",
                   f"{here[vae]:.1f} against {here[None]:.1f}", here[vae] > here[None])
+    for column in dict.fromkeys(r["column"] for r in table3 if r["column"].endswith(" final")):
+        task = column.removesuffix(" final")
+        init = {r["beta"]: r["mean_return"] for r in table3 if r["column"] == f"{task} init"}
+        pairs = [(r["mean_return"], init[r["beta"]]) for r in table3 if r["column"] == column and r["beta"] in init]
+        if len(pairs) > 1:
+            above = sum(final >= start for final, start in pairs)
+            claim(f"Table 3, {task}: SAIL final at or above its init at every beta and with the MLP",
+                  f"{above} of {len(pairs)} settings", above == len(pairs))
     curves = {c["variant"]: float(np.mean(c["final_per_seed"])) for c in ablation_curves()[1]["curves"]}
     for part in ("no_wasserstein", "no_kl"):
         if part in curves and "sail" in curves:
