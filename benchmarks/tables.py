@@ -554,12 +554,14 @@ def paper_claims() -> tuple[str, dict]:
             claim(f"Table 3, {column}: the best beta-VAE (beta {vae}) above the plain MLP",
                   f"{here[vae]:.1f} against {here[None]:.1f}", here[vae] > here[None])
     for column in dict.fromkeys(r["column"] for r in table3 if r["column"].endswith(" final")):
-        task = column.removesuffix(" final")
-        init = {r["beta"]: r["mean_return"] for r in table3 if r["column"] == f"{task} init"}
-        pairs = [(r["mean_return"], init[r["beta"]]) for r in table3 if r["column"] == column and r["beta"] in init]
+        task = column.removesuffix(" final")  # each final against the init of its own seeds
+        init = {(r["beta"], seed): value for r in table3 if r["column"] == f"{task} init"
+                for seed, value in zip(r["seeds"], r["per_seed"])}
+        pairs = [(r["mean_return"], np.mean([init[(r["beta"], seed)] for seed in r["seeds"]])) for r in table3
+                 if r["column"] == column and all((r["beta"], seed) in init for seed in r["seeds"])]
         if len(pairs) > 1:
             above = sum(final >= start for final, start in pairs)
-            claim(f"Table 3, {task}: SAIL final at or above its init at every beta and with the MLP",
+            claim(f"Table 3, {task}: SAIL final at or above its init, at each beta and with the MLP",
                   f"{above} of {len(pairs)} settings", above == len(pairs))
     curves = {c["variant"]: float(np.mean(c["final_per_seed"])) for c in ablation_curves()[1]["curves"]}
     for part in ("no_wasserstein", "no_kl"):
