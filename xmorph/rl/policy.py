@@ -64,8 +64,15 @@ class GaussianMLPPolicy(nn.Module):
         self.cell_size = cell_size
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return (self.action_gain * self.mean(self.normalizer(x)),
-                self.log_std.expand(x.shape[:-1] + self.log_std.shape))
+        return self.from_prepared(self.prepare(x))
+
+    def prepare(self, x: torch.Tensor) -> torch.Tensor:
+        """What the trained weights act on: the normalised inputs. PPO prepares its batch once (`ppo_update`)."""
+        return self.normalizer(x)
+
+    def from_prepared(self, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(mean, log_std) from `prepare`'s output."""
+        return self.action_gain * self.mean(z), self.log_std.expand(z.shape[:-1] + self.log_std.shape)
 
     def with_gain(self, gain: float) -> GaussianMLPPolicy:
         """This policy (the same weights, shared) acting at `gain`."""

@@ -169,6 +169,8 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
     for group in optimizer.param_groups:
         group["lr"] = cfg.learning_rate(progress)
     n = len(batch.obs)
+    with torch.no_grad():  # what the networks read of the batch that no update of their weights changes
+        prepared, value_inputs = ac.policy.prepare(batch.obs), ac.policy.normalizer(batch.obs)
     stats = {"policy_loss": 0.0, "value_loss": 0.0, "kl_prior": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
     count, epochs_run, kl_passed = 0, 0, False
     for _ in range(cfg.epochs):
@@ -176,8 +178,7 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
             break
         epochs_run += 1
         for idx in torch.randperm(n, generator=gen).split(cfg.minibatch_size):
-            obs = batch.obs[idx]
-            mean, log_std = ac.policy(obs)
+            mean, log_std = ac.policy.from_prepared(prepared[idx])
             log_prob = gaussian_log_prob(batch.actions[idx], mean, log_std)
             log_ratio = log_prob - batch.log_probs[idx]
             ratio = log_ratio.exp()
@@ -190,7 +191,7 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
             adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(idx) > 1 else adv
             surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
             kl_prior = gaussian_kl(mean, log_std.exp(), batch.prior_mean[idx], batch.prior_std[idx]).mean()
-            value_loss = (ac.v(obs) - batch.returns[idx]).pow(2).mean()
+            value_loss = (ac.value(value_inputs[idx]).squeeze(-1) - batch.returns[idx]).pow(2).mean()
             policy_loss = -surrogate + cfg.kl_coef * kl_prior
             loss = cfg.value_coef * value_loss + (policy_loss if update_policy else 0.0)
             optimizer.zero_grad()

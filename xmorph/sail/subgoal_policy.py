@@ -68,11 +68,21 @@ class SubgoalPolicy(nn.Module):
         return x[..., :d], x[..., d:d + 2], x[..., d + 2:d + 4]
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.from_prepared(self.prepare(x))
+
+    def prepare(self, x: torch.Tensor) -> torch.Tensor:
+        """The controller's normalised inputs [observation, subgoal relative to the position]: f is frozen, so
+        PPO computes them once per batch (`ppo_update`), not once per minibatch."""
         observation, position, goal = self._split(x)
-        subgoal = self.predictor(position, goal if self.predictor.context_dim else None)
+        with torch.no_grad():
+            subgoal = self.predictor(position, goal if self.predictor.context_dim else None)
         relative = aim_through(subgoal - position, self.min_subgoal_cells)
-        mean, _ = self.controller(torch.cat([observation, relative], dim=-1))
-        return mean, self.log_std.expand(x.shape[:-1] + self.log_std.shape)
+        return self.controller.prepare(torch.cat([observation, relative], dim=-1))
+
+    def from_prepared(self, z: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(mean, log_std) from `prepare`'s output."""
+        mean, _ = self.controller.from_prepared(z)
+        return mean, self.log_std.expand(z.shape[:-1] + self.log_std.shape)
 
     def numpy_mean(self):
         """A frozen numpy copy of the mean, ``mean(x) -> action``, for per-step acting."""
