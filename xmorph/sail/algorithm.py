@@ -340,8 +340,9 @@ class SAIL(OnPolicyAlgorithm):
         cfg = self.config
         rng = np.random.default_rng([cfg.seed, 1])
         if cfg.controller:
-            phases = [(cfg.explore_steps, self._noisy(self.prior_policy(), rng))]
-        elif cfg.explore == "bc":
+            self._explore_by_the_prior(rng)
+            return
+        if cfg.explore == "bc":
             phases = [(cfg.explore_steps, self._noisy(self._behavioural_cloning_policy(), rng))]
         elif cfg.explore == "prior":
             phases = [(cfg.explore_steps // 2, None), (cfg.explore_steps - cfg.explore_steps // 2, "prior")]
@@ -358,6 +359,21 @@ class SAIL(OnPolicyAlgorithm):
         self._fit_inverse(segments, rng, with_demos=cfg.expert == cfg.imitator and cfg.inverse_from_demos)
         self._explored_states = np.concatenate([s[:-1] for s, _ in segments])
         self._explored_obs = np.concatenate(obs)
+
+    def _explore_by_the_prior(self, rng: np.random.Generator) -> None:
+        """With a controller as g, the prior is a Gaussian policy (the controller steered at f's subgoals, std
+        sigma): `explore_steps` of it are collected as an iteration is, in the `num_envs` envs at once."""
+        cfg = self.config
+        prior = SubgoalPolicy.from_parts(self.inverse.controller, self.predictor, self.task.obs_dim, cfg.sigma,
+                                         cfg.min_subgoal_cells)
+        rollout = collect(self.collect_envs, prior, cfg.explore_steps, rng, self.task.inputs)
+        self.pretrain_env_steps += cfg.explore_steps
+        rollout.states = self.task.states_from_inputs(rollout.obs)
+        rollout.next_states = self.task.states_from_inputs(rollout.next_obs)
+        if cfg.clip_prior:  # what g learns from (`clip_prior`): the actions the env applied
+            rollout.actions = np.clip(rollout.actions, -1.0, 1.0)
+        self._fit_inverse(rollout.segments(), rng, with_demos=cfg.expert == cfg.imitator and cfg.inverse_from_demos)
+        self._explored_states, self._explored_obs = rollout.states, rollout.obs
 
     def pretrain_policy(self) -> None:
         """Fit the policy mean to the prior mean g(s, f(s)) and its std to sigma (Section 4.5). A `SubgoalPolicy`
