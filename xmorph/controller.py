@@ -80,7 +80,10 @@ class SubgoalTask(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        obs, _, terminated, truncated, info = self.env.step(action)
+        return self.after_step(action, *self.env.step(action))
+
+    def after_step(self, action, obs, _reward, terminated, truncated, info):
+        """The task's outcome of the wrapped env's step (split out so that `xmorph.env_batch` can batch it)."""
         here = obs["achieved_goal"]
         distance = float(np.linalg.norm(self.subgoal - here)) / self.cell
         reward = (self.progress_scale * (self._distance - distance) + self.alive_bonus
@@ -202,7 +205,10 @@ class PathTask(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        obs, _, terminated, truncated, info = self.env.step(action)
+        return self.after_step(action, *self.env.step(action))
+
+    def after_step(self, action, obs, _reward, terminated, truncated, info):
+        """The task's outcome of the wrapped env's step (split out so that `xmorph.env_batch` can batch it)."""
         progress = self._project(obs["achieved_goal"] / self.cell)
         reward = (self.progress_scale * (progress - self.progress) + self.alive_bonus
                   - self.ctrl_cost * float(np.square(action).sum()))

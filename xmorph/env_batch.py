@@ -1,13 +1,14 @@
 """EnvBatch: like envs stepped together, their bodies' physics in parallel threads.
 
 A maze env's step is the body's physics (MuJoCo's `mj_step`, which releases Python's GIL) wrapped in Python: the
-body env's observation and reward, the maze's success and flip tests, the time limit. Stepped whole in threads,
-one env's Python waits behind the other's for the GIL, and two threads collect hardly faster than one. A batch
-steps its envs in lockstep instead: every env's physics at once in a pool of threads (the main thread takes one
-share), then the maze's bookkeeping for all of them together in numpy. Each env's transitions are those of its
-own `step`, bit for bit (tests/test_env_batch.py).
+body env's observation and reward, the maze's success and flip tests, the time limit, a task wrapper's reward.
+Stepped whole in threads, one env's Python waits behind the other's for the GIL, and two threads collect hardly
+faster than one. A batch steps its envs in lockstep instead: every env's physics at once in a pool of threads
+(the main thread takes one share), then the rest of each env's step (`MazeEnv.finish_step`, the time limit, and
+the `after_step` of task wrappers such as the controller's) in the main thread. Each env's transitions are those
+of its own `step`, bit for bit (tests/test_env_batch.py).
 
-An env the batch cannot split so (another env class or wrapper, a body env whose `step` it does not know,
+An env the batch cannot split so (a wrapper with no `after_step`, a body env whose `step` it does not know,
 rendering to a window) is stepped whole by its own `step`, in the same threads.
 """
 
@@ -52,94 +53,76 @@ _SPLITS: dict[Callable, tuple[Callable, Callable]] = {
     PointEnv.step: (_point_physics, lambda env: env._get_obs()[0]),
     BodyEnv.step: (_body_physics, lambda env: env._get_obs()),
 }
-_WRAPPERS = (TimeLimit, OrderEnforcing, PassiveEnvChecker)
 
 
-def _maze_env_of(env) -> tuple[MazeEnv, int | None] | None:
-    """The `MazeEnv` under `env` and its time limit, if nothing between them but Gymnasium's standard wrappers
-    and the body env's `step` is one the batch can split; else None."""
-    limit = None
-    while env is not None and not isinstance(env, MazeEnv):
-        if type(env) not in _WRAPPERS:
+def _split(env) -> tuple[MazeEnv, list] | None:
+    """The `MazeEnv` under `env` and the wrappers that change its steps' outcome (time limits, task wrappers
+    with `after_step`), innermost first; None if the batch cannot split `env`'s step."""
+    layers = []
+    while not isinstance(env, MazeEnv):
+        if type(env) is TimeLimit or hasattr(type(env), "after_step"):
+            layers.append(env)
+        elif type(env) not in (OrderEnforcing, PassiveEnvChecker):  # these only check the calls' order
             return None
-        if isinstance(env, TimeLimit):
-            limit = env._max_episode_steps
         env = getattr(env, "env", None)
-    if env is None or type(env).step is not MazeEnv.step or env.render_mode == "human":
+        if env is None:
+            return None
+    if type(env).step is not MazeEnv.step or env.render_mode == "human" or type(env.body_env).step not in _SPLITS:
         return None
-    if type(env.body_env).step not in _SPLITS:
-        return None
-    return env, limit
+    return env, layers[::-1]
 
 
 class EnvBatch:
-    """`envs` stepped in lockstep: ``batch.reset(k, seed)`` one of them, ``batch.step(ks, actions)`` those named.
-
-    `step` returns, per env named, its observation, reward, terminated, truncated and ``info["success"]``."""
+    """`envs` stepped in lockstep: ``batch.reset(k, seed)`` resets one, ``batch.step(ks, actions)`` steps those
+    named, returning per env named its observation, reward, terminated, truncated and info, as `step` does."""
 
     def __init__(self, envs: Sequence, threads: int | None = None):
         self.envs = list(envs)
         self.threads = max(1, min(len(self.envs), threads or os.cpu_count() or 1))
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
-        self._mazes = [_maze_env_of(env) for env in self.envs]
-        self._elapsed = [0] * len(self.envs)
+        self._splits = [_split(env) for env in self.envs]
 
     def reset(self, k: int, seed: int | None = None) -> Any:
-        self._elapsed[k] = 0
         obs, _ = self.envs[k].reset(seed=seed)
         return obs
 
-    def step(self, ks: Sequence[int], actions: np.ndarray) -> tuple[list, np.ndarray, np.ndarray, np.ndarray,
-                                                                    np.ndarray]:
-        results: list = [None] * len(ks)
+    def step(self, ks: Sequence[int], actions: np.ndarray) -> tuple[list, np.ndarray, np.ndarray, np.ndarray, list]:
+        outcomes: list = [None] * len(ks)
 
-        def run(share: range) -> None:
+        def move(share: range) -> None:
             for j in share:
-                k = ks[j]
-                if self._mazes[k] is None:
-                    results[j] = self.envs[k].step(actions[j])
+                split = self._splits[ks[j]]
+                if split is None:
+                    outcomes[j] = self.envs[ks[j]].step(actions[j])
                 else:
-                    body = self._mazes[k][0].body_env
+                    body = split[0].body_env
                     _SPLITS[type(body).step][0](body, actions[j])
 
         shares = [range(i, len(ks), self.threads) for i in range(min(self.threads, len(ks)))]
-        futures = [self._pool.submit(run, share) for share in shares[1:]] if self._pool else []
-        run(shares[0])
+        futures = [self._pool.submit(move, share) for share in shares[1:]] if self._pool else []
+        move(shares[0])
         for future in futures:
             future.result()
-        obs, rewards = [None] * len(ks), np.zeros(len(ks))
-        terminated, truncated, success = (np.zeros(len(ks), bool) for _ in range(3))
-        split = [j for j, k in enumerate(ks) if self._mazes[k] is not None]
-        for j in range(len(ks)):
-            if results[j] is not None:
-                obs[j], rewards[j], terminated[j], truncated[j], info = results[j]
-                success[j] = bool(info.get("success", False))
-        if split:
-            self._maze_bookkeeping([ks[j] for j in split], split, obs, rewards, terminated, truncated, success)
-        return obs, rewards, terminated, truncated, success
+        for j, k in enumerate(ks):
+            if self._splits[k] is not None:
+                outcomes[j] = self._finish(self._splits[k], actions[j])
+        obs, rewards, terminated, truncated, infos = zip(*outcomes)
+        return list(obs), np.array(rewards, float), np.array(terminated, bool), np.array(truncated, bool), list(infos)
 
-    def _maze_bookkeeping(self, ks, slots, obs, rewards, terminated, truncated, success) -> None:
-        """What `MazeEnv.step` and its wrappers do after the body's physics, for the split envs `ks`."""
-        mazes = [self._mazes[k][0] for k in ks]
-        for j, maze in zip(slots, mazes):
-            body = maze.body_env
-            obs[j] = maze._get_obs(_SPLITS[type(body).step][1](body))
-        achieved = np.array([obs[j]["achieved_goal"] for j in slots])
-        goals = np.array([maze.goal for maze in mazes])
-        distance = np.linalg.norm(achieved - goals, axis=-1)
-        hit = distance <= np.array([maze.success_radius for maze in mazes])
-        if len({maze.reward_type for maze in mazes}) == 1:  # compute_reward works on stacked goals
-            rewards[slots] = mazes[0].compute_reward(achieved, goals, None)
-        else:
-            rewards[slots] = [maze.compute_reward(a, g, None) for maze, a, g in zip(mazes, achieved, goals)]
-        for i, (j, k, maze) in enumerate(zip(slots, ks, mazes)):
-            flipped = maze._flipped()
-            terminated[j] = flipped or (hit[i] and not maze.continuing_task)
-            success[j] = hit[i]
-            maze.update_goal(achieved[i])
-            self._elapsed[k] += 1
-            limit = self._mazes[k][1]
-            truncated[j] = limit is not None and self._elapsed[k] >= limit
+    @staticmethod
+    def _finish(split: tuple[MazeEnv, list], action: np.ndarray) -> tuple:
+        """The rest of a split env's step, once its body has moved: the maze's, then each wrapper's, inner first."""
+        maze, layers = split
+        body = maze.body_env
+        outcome = maze.finish_step(_SPLITS[type(body).step][1](body))
+        for layer in layers:
+            if type(layer) is TimeLimit:  # as TimeLimit.step
+                layer._elapsed_steps += 1
+                if layer._elapsed_steps >= layer._max_episode_steps:
+                    outcome = (*outcome[:3], True, outcome[4])
+            else:
+                outcome = layer.after_step(action, *outcome)
+        return outcome
 
     def close(self) -> None:
         if self._pool is not None:

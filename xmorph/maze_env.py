@@ -112,6 +112,11 @@ class MazeEnv(maze_v4.MazeEnv):
 
     def step(self, action: np.ndarray):
         body_obs, _, _, _, _ = self.body_env.step(action)
+        return self.finish_step(body_obs)
+
+    def finish_step(self, body_obs: np.ndarray):
+        """The step's outcome once the body has moved (`body_obs`, its env's observation): what `step` returns.
+        `xmorph.env_batch` moves several bodies at once, then finishes each env's step here."""
         obs = self._get_obs(body_obs)
         info = self._info(obs["achieved_goal"])
         reward = float(self.compute_reward(obs["achieved_goal"], self.goal, info))

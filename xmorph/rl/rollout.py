@@ -83,16 +83,17 @@ def _collect(batch: EnvBatch, policy: GaussianMLPPolicy, steps: int, rng: np.ran
         mean = mean_of(np.stack([x[k] for k in ks]))
         actions = np.clip(mean + std * np.stack([noise[k][t] for k in ks]), -1.0, 1.0)
         start = clock()
-        new_obs, reward, terminated, truncated, success = batch.step(ks, actions)
+        new_obs, reward, terminated, truncated, infos = batch.step(ks, actions)
         env_seconds += clock() - start
         for j, k in enumerate(ks):
             obs[k][t], means[k][t], rewards[k][t] = x[k], mean[j], reward[j]
             x[k] = next_obs[k][t] = inputs_of(new_obs[j])
             term[k][t] = terminated[j]
-            failed[k][t] = terminated[j] and not success[j]
+            success = bool(infos[j].get("success", False))
+            failed[k][t] = terminated[j] and not success
             if terminated[j] or truncated[j]:
                 end[k][t] = 1.0
-                successes[k].append(bool(success[j]))
+                successes[k].append(success)
                 start = clock()
                 x[k] = inputs_of(batch.reset(k))
                 env_seconds += clock() - start
