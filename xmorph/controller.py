@@ -236,7 +236,7 @@ class ControllerConfig(OnPolicyConfig):
     """PPO iterations (488 x 4096 steps: 2M env steps)."""
     steps_per_iteration: int = 4096
     num_envs: int = 2
-    """Envs collecting an iteration at once (blocks of 2048 steps in parallel threads)."""
+    """Envs collecting an iteration at once (blocks of 2048 steps, in lockstep: `xmorph.env_batch`)."""
     subgoal_min: float = 0.25
     """Nearest subgoal, cells."""
     subgoal_max: float = 1.0

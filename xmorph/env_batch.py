@@ -73,8 +73,9 @@ def _split(env) -> tuple[MazeEnv, list] | None:
 
 
 class EnvBatch:
-    """`envs` stepped in lockstep: ``batch.reset(k, seed)`` resets one, ``batch.step(ks, actions)`` steps those
-    named, returning per env named its observation, reward, terminated, truncated and info, as `step` does."""
+    """`envs` stepped in lockstep: ``batch.reset(k, seed)`` resets one (its observation and info), and
+    ``batch.step(ks, actions)`` steps those named, returning per env named its observation, reward, terminated,
+    truncated and info, as `step` does."""
 
     def __init__(self, envs: Sequence, threads: int | None = None):
         self.envs = list(envs)
@@ -82,9 +83,8 @@ class EnvBatch:
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._splits = [_split(env) for env in self.envs]
 
-    def reset(self, k: int, seed: int | None = None) -> Any:
-        obs, _ = self.envs[k].reset(seed=seed)
-        return obs
+    def reset(self, k: int, seed: int | None = None) -> tuple[Any, dict]:
+        return self.envs[k].reset(seed=seed)
 
     def step(self, ks: Sequence[int], actions: np.ndarray) -> tuple[list, np.ndarray, np.ndarray, np.ndarray, list]:
         outcomes: list = [None] * len(ks)

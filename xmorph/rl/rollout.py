@@ -71,7 +71,7 @@ def _collect(batch: EnvBatch, policy: GaussianMLPPolicy, steps: int, rng: np.ran
         seeds.append(int(rng.integers(2**31)))
     clock = time.perf_counter  # the envs' share of the time, so that the overhead of acting is measured exactly
     start = clock()
-    x = [inputs_of(batch.reset(k, seed)) for k, seed in enumerate(seeds)]
+    x = [inputs_of(batch.reset(k, seed)[0]) for k, seed in enumerate(seeds)]
     env_seconds = clock() - start
     obs = [np.zeros((size, len(x[0]))) for size in sizes]
     next_obs = [np.zeros_like(o) for o in obs]
@@ -95,7 +95,7 @@ def _collect(batch: EnvBatch, policy: GaussianMLPPolicy, steps: int, rng: np.ran
                 end[k][t] = 1.0
                 successes[k].append(success)
                 start = clock()
-                x[k] = inputs_of(batch.reset(k))
+                x[k] = inputs_of(batch.reset(k)[0])
                 env_seconds += clock() - start
     for e in end:
         e[-1] = 1.0
