@@ -389,9 +389,10 @@ def vae_bc() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows, "sources": made_by}
 
 
-ABLATION_SOURCES = ["standard_table3", "standard_table3_seed1", "standard_table3_half_cheetah20_mlp_final",
-                    "standard_table3_half_cheetah20_mlp_final_seed1", "standard_table3_half_cheetah50",
-                    "standard_table3_heavy_ant_final", "standard_figure4a", "standard_figure4a_seed1"]
+ABLATION_SOURCES = ["standard_table3", "standard_table3_half_cheetah20_final", "standard_table3_seed1",
+                    "standard_table3_half_cheetah20_mlp_final", "standard_table3_half_cheetah20_mlp_final_seed1",
+                    "standard_table3_half_cheetah50", "standard_table3_heavy_ant_final", "standard_figure4a",
+                    "standard_figure4a_seed1"]
 """Summaries of `xmorph suite benchmarks/experiments/standard_ablations.yaml --groups ...`: SAIL's ablations on
 HalfCheetah and the heavy ant, Table 3's groups (table3..., table3_50..., table3_heavy_ant...) and Figure 4a's
 (sail, no_wasserstein, no_kl); a later summary's cell replaces an earlier one's of the same name (an init-only
