@@ -12,8 +12,7 @@ FLOORS = {
     "xmorph.errors": 0,
     # bodies and worlds, and the plumbing every floor uses
     "xmorph.registry": 1, "xmorph.assets": 1, "xmorph.config": 1, "xmorph.runs": 1, "xmorph.morphology": 1,
-    "xmorph.bodies": 1, "xmorph.maze": 1, "xmorph.goals": 1, "xmorph.maze_env": 1, "xmorph.env_batch": 1,
-    "xmorph.registration": 1,
+    "xmorph.bodies": 1, "xmorph.maze": 1, "xmorph.goals": 1, "xmorph.maze_env": 1, "xmorph.registration": 1,
     # data
     "xmorph.demos": 2, "xmorph.experts": 2, "xmorph.evaluate": 2, "xmorph.video": 2, "xmorph.tasks": 2,
     # generic on-policy RL

@@ -83,7 +83,7 @@ def test_a_time_limit_too_short_for_the_body_is_warned_once(recwarn):
 
 
 def test_episodes_on_two_envs_at_once_are_those_on_one():
-    """Evaluation in lockstep runs episode k (seed 10 000 + k) on whichever env is free: every trajectory, and so
+    """Parallel evaluation runs episode k (seed 10 000 + k) on whichever env is free: every trajectory, and so
     the summary, is the one env's, in the same order."""
     policy = Actor(GaussianMLPPolicy(obs_dim=31, act_dim=8, hidden=(32, 32), cell_size=4.0, activation="relu"))
     one = evaluate_policy(policy, xmorph.make_maze_env("ant", "umaze"), episodes=4, progress=False)

@@ -76,6 +76,39 @@ def test_same_physics_as_antmaze():
     ours.close()
 
 
+def _steps(env, seed, actions):
+    """`actions` from a reset seeded `seed`, resetting whenever an episode ends: every step's outcome."""
+    env.reset(seed=seed)
+    out = []
+    for action in actions:
+        obs, reward, terminated, truncated, info = env.step(action)
+        out.append((obs, reward, terminated, truncated, info))
+        if terminated or truncated:
+            env.reset()
+    return out
+
+
+@pytest.mark.parametrize("body, steps", [("ant", 760), ("point", 420), ("rover", 760)])
+def test_a_maze_moves_a_known_body_as_its_own_env_step_would(body, steps, monkeypatch):
+    """The maze steps a body whose env it knows by that env's physics and observation alone (`BODY_MOVES`):
+    every transition, through episode ends and resets, is bit for bit the one stepping the body env whole."""
+    from xmorph import maze_env
+
+    rng = np.random.default_rng(0)
+    env = xmorph.make_maze_env(body, "umaze")
+    actions = rng.uniform(-1, 1, (steps, env.action_space.shape[0]))
+    assert env.unwrapped._move_body is not maze_env._whole_step
+    lean = _steps(env, 11, actions)
+    env.unwrapped._move_body = maze_env._whole_step
+    whole = _steps(env, 11, actions)
+    assert any(terminated or truncated for _, _, terminated, truncated, _ in whole)  # through a reset
+    for (obs, *rest), (obs_w, *rest_w) in zip(lean, whole, strict=True):
+        for key in obs_w:
+            np.testing.assert_array_equal(obs[key], obs_w[key])
+        assert rest == rest_w
+    env.close()
+
+
 def test_same_cell_same_goal_space_coordinates_for_point_and_ant():
     point, ant = MazeEnv("point", "medium"), MazeEnv("ant", "medium")
     maze = point.maze_spec

@@ -1,4 +1,4 @@
-"""Collection: envs in lockstep (`xmorph.env_batch`) against each env stepped alone."""
+"""Collection: the batched collector (envs in parallel threads) against the plain loop."""
 
 import numpy as np
 import pytest
@@ -25,26 +25,22 @@ def _fields(rollout):
             rollout.episode_end, rollout.failed]
 
 
-def test_collection_in_three_envs_gives_each_blocks_own_transitions(ant_policy, monkeypatch):
-    """Three ant envs in lockstep give exactly what one env gives collecting each block alone with the same
-    draws: the same transitions, in env order. The policy's mean runs row by row here, so that a batched
-    forward's rounding (the last bits of a matrix product depend on its shape) cannot differ."""
+def test_batched_collection_gives_the_plain_loops_transitions_block_by_block(ant_policy):
+    """Three ant envs stepped in parallel threads give exactly what the plain loop gives stepping the same envs
+    one after another with the same draws: the same transitions, in env order."""
     policy, inputs = ant_policy
-    mean_of = policy.numpy_mean()
-    monkeypatch.setattr(policy, "numpy_mean", lambda: lambda x: np.stack([mean_of(row) for row in x]))
     envs = [xmorph.make_maze_env("ant", "umaze") for _ in range(3)]
     batched = collect(envs, policy, 700, np.random.default_rng(5), inputs)
     rng = np.random.default_rng(5)
     blocks = [collect(xmorph.make_maze_env("ant", "umaze"), policy, size, rng, inputs) for size in (234, 233, 233)]
     assert len(batched.actions) == 700 and {233, 466, 699} <= set(np.flatnonzero(batched.episode_end).tolist())
-    assert any(b.episode_end[:-1].any() for b in blocks)  # an episode ended inside a block: a reset on the way
     for got, *want in zip(_fields(batched), *(_fields(b) for b in blocks)):
         np.testing.assert_array_equal(got, np.concatenate(want))
     assert batched.successes == [s for b in blocks for s in b.successes]
-    # one env in a list is one env
+    # one env is the plain loop, whatever the list's length says
     one = collect(envs[:1], policy, 300, np.random.default_rng(2), inputs)
-    alone = collect(envs[0], policy, 300, np.random.default_rng(2), inputs)
-    for got, want in zip(_fields(one), _fields(alone)):
+    plain = collect(envs[0], policy, 300, np.random.default_rng(2), inputs)
+    for got, want in zip(_fields(one), _fields(plain)):
         np.testing.assert_array_equal(got, want)
 
 

@@ -80,10 +80,7 @@ class SubgoalTask(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        return self.after_step(action, *self.env.step(action))
-
-    def after_step(self, action, obs, _reward, terminated, truncated, info):
-        """The task's outcome of the wrapped env's step (split out so that `xmorph.env_batch` can batch it)."""
+        obs, _, terminated, truncated, info = self.env.step(action)
         here = obs["achieved_goal"]
         distance = float(np.linalg.norm(self.subgoal - here)) / self.cell
         reward = (self.progress_scale * (self._distance - distance) + self.alive_bonus
@@ -205,10 +202,7 @@ class PathTask(gym.Wrapper):
         return obs, info
 
     def step(self, action):
-        return self.after_step(action, *self.env.step(action))
-
-    def after_step(self, action, obs, _reward, terminated, truncated, info):
-        """The task's outcome of the wrapped env's step (split out so that `xmorph.env_batch` can batch it)."""
+        obs, _, terminated, truncated, info = self.env.step(action)
         progress = self._project(obs["achieved_goal"] / self.cell)
         reward = (self.progress_scale * (progress - self.progress) + self.alive_bonus
                   - self.ctrl_cost * float(np.square(action).sum()))
@@ -236,7 +230,7 @@ class ControllerConfig(OnPolicyConfig):
     """PPO iterations (488 x 4096 steps: 2M env steps)."""
     steps_per_iteration: int = 4096
     num_envs: int = 2
-    """Envs collecting an iteration at once (blocks of 2048 steps, in lockstep: `xmorph.env_batch`)."""
+    """Envs collecting an iteration at once (blocks of 2048 steps in parallel threads)."""
     subgoal_min: float = 0.25
     """Nearest subgoal, cells."""
     subgoal_max: float = 1.0

@@ -90,58 +90,53 @@ def body_states(observation: np.ndarray, achieved_goal: np.ndarray, goal_in_obse
 def rollout(env: gym.Env, policy: Callable[[Any], np.ndarray], seed: int | None = None,
             options: dict[str, Any] | None = None) -> Trajectory:
     """Run one episode of `policy` in a (wrapped) MazeEnv, or in a task with flat observations, and record it."""
+    maze_env = env.unwrapped
     obs, info = env.reset(seed=seed, options=options)
+    if not isinstance(obs, dict):
+        return _flat_rollout(env, policy, obs)
     if hasattr(policy, "reset"):
         policy.reset()
-    episode = Episode(env, obs, info)
+    observations, infos = [obs], [info]
+    actions, rewards = [], []
     terminated = truncated = False
     while not (terminated or truncated):
         action = np.asarray(policy(obs), dtype=np.float64)
         obs, reward, terminated, truncated, info = env.step(action)
-        episode.add(action, obs, reward, info)
-    return episode.trajectory(terminated, truncated)
+        actions.append(action)
+        rewards.append(reward)
+        observations.append(obs)
+        infos.append(info)
+    achieved = np.array([o["achieved_goal"] for o in observations])
+    return Trajectory(
+        observations=np.array([o["observation"] for o in observations]),
+        achieved_goals=achieved,
+        desired_goals=np.array([o["desired_goal"] for o in observations]),
+        positions=maze_env.to_goal_space(achieved),
+        actions=np.array(actions).reshape(len(actions), -1),
+        rewards=np.array(rewards, dtype=np.float64),
+        success=np.array([i["success"] for i in infos], dtype=bool),
+        goal_cell_reached=np.array([i.get("goal_cell_reached", False) for i in infos], dtype=bool),
+        terminated=bool(terminated),
+        truncated=bool(truncated),
+        flipped=bool(info.get("flipped", False)),
+        goal_in_observation=maze_env.morphology.goal_in_observation,
+        cell_size=maze_env.cell_size,
+    )
 
 
-class Episode:
-    """An episode being recorded, step by step, into a `Trajectory` (by `rollout`, and by `evaluate_policy`
-    for episodes run in lockstep)."""
-
-    def __init__(self, env: gym.Env, obs: Any, info: dict[str, Any]):
-        self.env = env.unwrapped
-        self.observations, self.infos = [obs], [info]
-        self.actions: list[np.ndarray] = []
-        self.rewards: list[float] = []
-
-    def add(self, action: np.ndarray, obs: Any, reward: float, info: dict[str, Any]) -> None:
-        self.actions.append(action)
-        self.rewards.append(reward)
-        self.observations.append(obs)
-        self.infos.append(info)
-
-    def trajectory(self, terminated: bool, truncated: bool) -> Trajectory:
-        actions = np.array(self.actions).reshape(len(self.actions), -1)
-        rewards = np.array(self.rewards, dtype=np.float64)
-        if not isinstance(self.observations[0], dict):  # a standard task: its observations are its states
-            return Trajectory(observations=np.array(self.observations, dtype=np.float64), achieved_goals=None,
-                              desired_goals=None, positions=None, actions=actions, rewards=rewards,
-                              success=np.zeros(len(self.observations), bool), terminated=bool(terminated),
-                              truncated=bool(truncated))
-        achieved = np.array([o["achieved_goal"] for o in self.observations])
-        return Trajectory(
-            observations=np.array([o["observation"] for o in self.observations]),
-            achieved_goals=achieved,
-            desired_goals=np.array([o["desired_goal"] for o in self.observations]),
-            positions=self.env.to_goal_space(achieved),
-            actions=actions,
-            rewards=rewards,
-            success=np.array([i["success"] for i in self.infos], dtype=bool),
-            goal_cell_reached=np.array([i.get("goal_cell_reached", False) for i in self.infos], dtype=bool),
-            terminated=bool(terminated),
-            truncated=bool(truncated),
-            flipped=bool(self.infos[-1].get("flipped", False)),
-            goal_in_observation=self.env.morphology.goal_in_observation,
-            cell_size=self.env.cell_size,
-        )
+def _flat_rollout(env: gym.Env, policy: Callable, obs: np.ndarray) -> Trajectory:
+    observations, actions, rewards = [obs], [], []
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = np.asarray(policy(obs), dtype=np.float64)
+        obs, reward, terminated, truncated, _ = env.step(action)
+        actions.append(action)
+        rewards.append(reward)
+        observations.append(obs)
+    return Trajectory(observations=np.array(observations, dtype=np.float64), achieved_goals=None,
+                      desired_goals=None, positions=None, actions=np.array(actions).reshape(len(actions), -1),
+                      rewards=np.array(rewards, dtype=np.float64), success=np.zeros(len(observations), bool),
+                      terminated=bool(terminated), truncated=bool(truncated))
 
 
 def collect_demonstrations(env: gym.Env, policy: Callable, n: int, seed: int = 0, only_successful: bool = True,

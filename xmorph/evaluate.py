@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import math
 import os
+import queue
 import warnings
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,8 +18,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm.auto import tqdm
 
-from xmorph.demos import Episode, Trajectory, rollout
-from xmorph.env_batch import EnvBatch
+from xmorph.demos import Trajectory, rollout
 from xmorph.maze import Maze
 
 
@@ -69,8 +70,8 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
 
     Evaluation seeds default to 10 000 and up so that they do not coincide with demonstration seeds (0 and up).
     `policy` is ``policy(obs) -> action``, or a model (`xmorph.SAIL`, ...) whose deployed policy is run. Given
-    several copies of the env, as many episodes run at once in lockstep, their physics in parallel threads
-    (`xmorph.env_batch`); an episode depends only on its seed, so the result is the same as with one env.
+    several copies of the env, episodes run in parallel threads, one env each (MuJoCo releases the GIL while it
+    simulates); an episode depends only on its seed, so the result is the same as with one env.
     """
     if hasattr(policy, "actor"):  # a model: act on frozen weights
         policy = policy.actor()
@@ -110,44 +111,23 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
 
 
 def _episodes(policy: Callable, envs: list[gym.Env], episodes: int, seed: int):
-    """The episodes seeded ``seed + k``, yielded in order of k; with several envs, as many at once in lockstep
-    (`EnvBatch`: their physics in parallel threads), each started on whichever env is free."""
+    """The episodes seeded ``seed + k`` in order, run on whichever of `envs` is free."""
     if len(envs) == 1:
         yield from (rollout(envs[0], policy, seed=seed + k) for k in range(episodes))
         return
-    batch, queued = EnvBatch(envs), iter(range(episodes))
-    running: dict[int, list] = {}  # env -> [episode number, Episode, its last observation]
-    finished: dict[int, Trajectory] = {}
+    free: queue.Queue = queue.Queue()
+    for env in envs:
+        free.put(env)
 
-    def start(slot: int) -> None:
-        k = next(queued, None)
-        if k is not None:
-            obs, info = batch.reset(slot, seed + k)
-            if hasattr(policy, "reset"):
-                policy.reset()
-            running[slot] = [k, Episode(envs[slot], obs, info), obs]
+    def episode(k: int) -> Trajectory:
+        env = free.get()
+        try:
+            return rollout(env, policy, seed=seed + k)
+        finally:
+            free.put(env)
 
-    try:
-        for slot in range(len(envs)):
-            start(slot)
-        following = 0
-        while running:
-            slots = sorted(running)
-            actions = [np.asarray(policy(running[s][2]), dtype=np.float64) for s in slots]
-            obs, rewards, terminated, truncated, infos = batch.step(slots, np.stack(actions))
-            for j, slot in enumerate(slots):
-                k, episode, _ = running[slot]
-                episode.add(actions[j], obs[j], float(rewards[j]), infos[j])
-                running[slot][2] = obs[j]
-                if terminated[j] or truncated[j]:
-                    finished[k] = episode.trajectory(terminated[j], truncated[j])
-                    del running[slot]
-                    start(slot)
-            while following in finished:
-                yield finished.pop(following)
-                following += 1
-    finally:
-        batch.close()
+    with ThreadPoolExecutor(len(envs)) as pool:
+        yield from pool.map(episode, range(episodes))
 
 
 _WARNED_TIME_LIMITS: set[tuple[str, int]] = set()

@@ -8,6 +8,8 @@ AntMaze: the same walls, the same time limits, the same `info["success"]`. What 
 - episodes end on success by default (``continuing_task=False``) and end as failures when the body flips;
 - ``info["goal_cell_reached"]`` besides ``info["success"]``;
 - the goal space: `to_goal_space` maps metres to maze-cell units shared by all bodies;
+- a step that moves a known body by its env's physics and observation alone (`BODY_MOVES`), skipping the reward
+  the body env computes for its own task, which the maze ignores: the same transitions, a faster step;
 - no temporary files left behind (gymnasium-robotics 1.4.2 leaves one XML per env in the temp folder).
 """
 
@@ -21,14 +23,47 @@ from typing import Any
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.mujoco.ant_v5 import AntEnv
+from gymnasium.envs.mujoco.humanoid_v5 import HumanoidEnv
+from gymnasium.envs.mujoco.swimmer_v5 import SwimmerEnv
 from gymnasium_robotics.envs.maze import maze_v4
+from gymnasium_robotics.envs.maze.point import PointEnv
 
+from xmorph.bodies import BodyEnv
 from xmorph.errors import SpecError, XmorphError
 from xmorph.goals import GoalProjection
 from xmorph.maze import Maze, get_maze
 from xmorph.morphology import Morphology, get_morphology
 
 SUCCESS_RADIUS = 0.45  # metres, as gymnasium-robotics (not scaled with the cell size)
+
+
+def _simulate(env, action: np.ndarray) -> np.ndarray:
+    env.do_simulation(action, env.frame_skip)
+    return env._get_obs()
+
+
+def _simulate_point(env: PointEnv, action: np.ndarray) -> np.ndarray:
+    action = np.clip(action, -1.0, 1.0)
+    env._clip_velocity()
+    env.do_simulation(action, env.frame_skip)
+    return env._get_obs()[0]
+
+
+def _simulate_body(env: BodyEnv, action: np.ndarray) -> np.ndarray:
+    env.do_simulation(np.clip(action, env.action_space.low, env.action_space.high), env.frame_skip)
+    return env._get_obs()
+
+
+# The body envs whose `step` the maze knows, and what of it the maze needs: the physics and the observation,
+# not the reward, termination and info that the body env also computes (a fifth of an ant's step) and the maze
+# ignores. Another body env (or one whose `step` is overridden) is stepped whole.
+BODY_MOVES = {AntEnv.step: _simulate, HumanoidEnv.step: _simulate, SwimmerEnv.step: _simulate,
+              PointEnv.step: _simulate_point, BodyEnv.step: _simulate_body}
+
+
+def _whole_step(env, action: np.ndarray) -> np.ndarray:
+    return env.step(action)[0]
 
 
 class MazeEnv(maze_v4.MazeEnv):
@@ -78,6 +113,7 @@ class MazeEnv(maze_v4.MazeEnv):
                 leaked.unlink(missing_ok=True)
         self.tmp_xml_file_path = None
 
+        self._move_body = BODY_MOVES.get(type(self.body_env).step, _whole_step)
         model = self.body_env.model
         self.target_site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "target")
         self._goal_index = list(self.morphology.goal_index)
@@ -111,13 +147,7 @@ class MazeEnv(maze_v4.MazeEnv):
         return obs, self._info(obs["achieved_goal"])
 
     def step(self, action: np.ndarray):
-        body_obs, _, _, _, _ = self.body_env.step(action)
-        return self.finish_step(body_obs)
-
-    def finish_step(self, body_obs: np.ndarray):
-        """The step's outcome once the body has moved (`body_obs`, its env's observation): what `step` returns.
-        `xmorph.env_batch` moves several bodies at once, then finishes each env's step here."""
-        obs = self._get_obs(body_obs)
+        obs = self._get_obs(self._move_body(self.body_env, action))
         info = self._info(obs["achieved_goal"])
         reward = float(self.compute_reward(obs["achieved_goal"], self.goal, info))
         terminated = info["flipped"] or (info["success"] and not self.continuing_task)

@@ -39,7 +39,7 @@ class MazeTask:
         self.body, self.maze = body, maze
         self.env = make_maze_env(body, maze)
         self.eval_envs = [make_maze_env(body, maze) for _ in range(max(1, eval_envs))]
-        """Evaluation episodes run on these at once, in lockstep (`evaluate_policy`)."""
+        """Evaluation episodes run on these in parallel threads (`evaluate_policy`)."""
         self.eval_env = self.eval_envs[0]
         maze_env = self.env.unwrapped
         self.cell_size = maze_env.cell_size

@@ -66,7 +66,7 @@ class OnPolicyConfig(Config):
     """Env steps collected per iteration, all used by one PPO update."""
     num_envs: int = 1
     """Envs collecting an iteration at once, each a block of steps_per_iteration / num_envs steps from a fresh
-    episode, in lockstep (their physics in parallel threads: `xmorph.env_batch`); 1 is the plain loop."""
+    episode, in parallel threads (their physics overlaps); 1 is the plain loop."""
     value_warmup: int = 0
     """Iterations at the start in which only the value network learns."""
     hidden: tuple[int, ...] = (256, 256, 256)

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from xmorph.env_batch import EnvBatch
 from xmorph.rl.policy import GaussianMLPPolicy
 from xmorph.rl.ppo import ActorCritic, Batch, PPOConfig, gae, gaussian_log_prob
 
@@ -45,68 +45,71 @@ def collect(envs, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generato
             inputs_of: Callable[[dict], np.ndarray]) -> Rollout:
     """`steps` steps of the stochastic policy; `inputs_of(obs)` is the policy's input.
 
-    `envs` is an env, a list of like envs or an `EnvBatch` of them: the steps are split into one block per env,
-    each from a fresh episode seeded from `rng`, concatenated in env order. The envs step in lockstep (one
-    policy forward for all of them, their physics in parallel threads: `xmorph.env_batch`). What a block does
-    depends only on its env, its seed and its noise, all drawn here in order first, so one env is the plain
-    loop and the number of threads changes nothing."""
-    own = not isinstance(envs, EnvBatch)
-    batch = EnvBatch(list(envs) if isinstance(envs, (list, tuple)) else [envs]) if own else envs
-    try:
-        return _collect(batch, policy, steps, rng, inputs_of)
-    finally:
-        if own:
-            batch.close()
-
-
-def _collect(batch: EnvBatch, policy: GaussianMLPPolicy, steps: int, rng: np.random.Generator,
-             inputs_of: Callable[[dict], np.ndarray]) -> Rollout:
-    n = min(len(batch.envs), steps)
+    `envs` is an env or a list of like envs: the steps are split into one block per env, each from a fresh
+    episode seeded from `rng`, and the blocks run in parallel threads (MuJoCo releases Python's GIL while it
+    simulates, so the bodies' physics overlaps), concatenated in env order. What a block does depends only on
+    its env, its seed and its noise, all drawn here in order first, so the threads' timing changes nothing and
+    one env is the plain loop."""
+    envs = list(envs) if isinstance(envs, (list, tuple)) else [envs]
+    n = min(len(envs), steps)
     mean_of = policy.numpy_mean()
     std = policy.log_std.exp().detach().numpy().astype(np.float64)
-    sizes = [steps // n + (k < steps % n) for k in range(n)]
-    noise, seeds = [], []
-    for size in sizes:
-        noise.append(rng.standard_normal((size, policy.kwargs["act_dim"])))
-        seeds.append(int(rng.integers(2**31)))
-    clock = time.perf_counter  # the envs' share of the time, so that the overhead of acting is measured exactly
-    start = clock()
-    x = [inputs_of(batch.reset(k, seed)[0]) for k, seed in enumerate(seeds)]
-    env_seconds = clock() - start
-    obs = [np.zeros((size, len(x[0]))) for size in sizes]
-    next_obs = [np.zeros_like(o) for o in obs]
-    means = [np.zeros((size, noise[0].shape[1])) for size in sizes]
-    rewards, term, failed, end = ([np.zeros(size, np.float32) for size in sizes] for _ in range(4))
-    successes: list[list[bool]] = [[] for _ in range(n)]
-    for t in range(max(sizes)):
-        ks = [k for k in range(n) if t < sizes[k]]
-        mean = mean_of(np.stack([x[k] for k in ks]))
-        actions = np.clip(mean + std * np.stack([noise[k][t] for k in ks]), -1.0, 1.0)
-        start = clock()
-        new_obs, reward, terminated, truncated, infos = batch.step(ks, actions)
-        env_seconds += clock() - start
-        for j, k in enumerate(ks):
-            obs[k][t], means[k][t], rewards[k][t] = x[k], mean[j], reward[j]
-            x[k] = next_obs[k][t] = inputs_of(new_obs[j])
-            term[k][t] = terminated[j]
-            success = bool(infos[j].get("success", False))
-            failed[k][t] = terminated[j] and not success
-            if terminated[j] or truncated[j]:
-                end[k][t] = 1.0
-                successes[k].append(success)
-                start = clock()
-                x[k] = inputs_of(batch.reset(k)[0])
-                env_seconds += clock() - start
-    for e in end:
-        e[-1] = 1.0
-    obs, next_obs, means, rewards, term, end, failed = (np.concatenate(a) for a in
-                                                        (obs, next_obs, means, rewards, term, end, failed))
-    actions = means + std * np.concatenate(noise)
+    draws = []
+    for k in range(n):
+        size = steps // n + (k < steps % n)
+        draws.append((rng.standard_normal((size, policy.kwargs["act_dim"])), int(rng.integers(2**31))))
+    if n == 1:
+        blocks = [_collect_block(envs[0], mean_of, std, *draws[0], inputs_of)]
+    else:
+        with ThreadPoolExecutor(max_workers=n) as pool:
+            blocks = list(pool.map(lambda k: _collect_block(envs[k], mean_of, std, *draws[k], inputs_of), range(n)))
+    obs, next_obs, means, rewards, term, end, failed = (np.concatenate([b[i] for b in blocks]) for i in range(7))
+    actions = means + std * np.concatenate([noise for noise, _ in draws])
     log_probs = gaussian_log_prob(torch.as_tensor(actions), torch.as_tensor(means),
                                   torch.as_tensor(np.log(std))).numpy()
     f32 = np.float32
     return Rollout(obs.astype(f32), next_obs.astype(f32), actions.astype(f32), log_probs.astype(f32), rewards,
-                   term, end, [s for k in successes for s in k], failed, env_seconds=env_seconds)
+                   term, end, [s for b in blocks for s in b[7]], failed, env_seconds=sum(b[8] for b in blocks))
+
+
+def _collect_block(env, mean_of: Callable[[np.ndarray], np.ndarray], std: np.ndarray, noise: np.ndarray, seed: int,
+                   inputs_of: Callable[[dict], np.ndarray]) -> tuple:
+    """One env's block of `len(noise)` steps from a fresh episode seeded `seed`: its arrays, the successes of its
+    finished episodes and its seconds inside env.step and reset."""
+    steps = len(noise)
+    clock = time.perf_counter  # the env's share of the time, so that the overhead of acting is measured exactly
+    env_seconds = 0.0
+    start = clock()
+    obs, _ = env.reset(seed=seed)
+    env_seconds += clock() - start
+    x = inputs_of(obs)
+    obs_buf = np.zeros((steps, len(x)))
+    next_obs = np.zeros_like(obs_buf)
+    means = np.zeros((steps, noise.shape[1]))
+    rewards = np.zeros(steps, np.float32)
+    term = np.zeros(steps, np.float32)
+    failed = np.zeros(steps, np.float32)
+    end = np.zeros(steps, np.float32)
+    successes: list[bool] = []
+    for t in range(steps):
+        obs_buf[t] = x
+        means[t] = mean_of(x)
+        action = np.clip(means[t] + std * noise[t], -1.0, 1.0)
+        start = clock()
+        obs, rewards[t], terminated, truncated, info = env.step(action)
+        env_seconds += clock() - start
+        x = next_obs[t] = inputs_of(obs)
+        term[t] = terminated
+        failed[t] = terminated and not info.get("success", False)
+        if terminated or truncated:
+            end[t] = 1.0
+            successes.append(bool(info.get("success", False)))
+            start = clock()
+            obs, _ = env.reset()
+            env_seconds += clock() - start
+            x = inputs_of(obs)
+    end[-1] = 1.0
+    return obs_buf, next_obs, means, rewards, term, end, failed, successes, env_seconds
 
 
 def ppo_batch(ac: ActorCritic, rollout: Rollout, rewards: np.ndarray, cfg: PPOConfig,
