@@ -89,7 +89,7 @@ def _steps(env, seed, actions):
 
 
 @pytest.mark.parametrize("body, steps", [("ant", 760), ("point", 420), ("rover", 760)])
-def test_a_maze_moves_a_known_body_as_its_own_env_step_would(body, steps, monkeypatch):
+def test_a_maze_moves_a_known_body_as_its_own_env_step_would(body, steps):
     """The maze steps a body whose env it knows by that env's physics and observation alone (`BODY_MOVES`):
     every transition, through episode ends and resets, is bit for bit the one stepping the body env whole."""
     from xmorph import maze_env

@@ -56,7 +56,7 @@ def _simulate_body(env: BodyEnv, action: np.ndarray) -> np.ndarray:
 
 
 # The body envs whose `step` the maze knows, and what of it the maze needs: the physics and the observation,
-# not the reward, termination and info that the body env also computes (a fifth of an ant's step) and the maze
+# not the reward, termination and info that the body env also computes for its own task and the maze
 # ignores. Another body env (or one whose `step` is overridden) is stepped whole.
 BODY_MOVES = {AntEnv.step: _simulate, HumanoidEnv.step: _simulate, SwimmerEnv.step: _simulate,
               PointEnv.step: _simulate_point, BodyEnv.step: _simulate_body}
