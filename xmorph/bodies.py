@@ -51,10 +51,15 @@ class BodyEnv(MujocoEnv):
         return entries
 
     def step(self, action: np.ndarray):
-        self.do_simulation(np.clip(action, self.action_space.low, self.action_space.high), self.frame_skip)
+        obs = self.move(action)
         if self.render_mode == "human":
             self.render()
-        return self._get_obs(), 0.0, False, False, {}
+        return obs, 0.0, False, False, {}
+
+    def move(self, action: np.ndarray) -> np.ndarray:
+        """The physics of a step and the observation after it (what a maze needs of `step`)."""
+        self.do_simulation(np.clip(action, self.action_space.low, self.action_space.high), self.frame_skip)
+        return self._get_obs()
 
     def reset_model(self) -> np.ndarray:
         noise = self._reset_noise_scale

@@ -50,16 +50,11 @@ def _simulate_point(env: PointEnv, action: np.ndarray) -> np.ndarray:
     return env._get_obs()[0]
 
 
-def _simulate_body(env: BodyEnv, action: np.ndarray) -> np.ndarray:
-    env.do_simulation(np.clip(action, env.action_space.low, env.action_space.high), env.frame_skip)
-    return env._get_obs()
-
-
 # The body envs whose `step` the maze knows, and what of it the maze needs: the physics and the observation,
 # not the reward, termination and info that the body env also computes for its own task and the maze
 # ignores. Another body env (or one whose `step` is overridden) is stepped whole.
 BODY_MOVES = {AntEnv.step: _simulate, HumanoidEnv.step: _simulate, SwimmerEnv.step: _simulate,
-              PointEnv.step: _simulate_point, BodyEnv.step: _simulate_body}
+              PointEnv.step: _simulate_point, BodyEnv.step: BodyEnv.move}
 
 
 def _whole_step(env, action: np.ndarray) -> np.ndarray:

@@ -107,7 +107,11 @@ class ActorCritic(nn.Module):
         self.value = mlp(obs_dim, 1, hidden if value_hidden is None else value_hidden)
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.value(self.policy.normalizer(obs)).squeeze(-1)
+        return self.v_normalized(self.policy.normalizer(obs))
+
+    def v_normalized(self, z: torch.Tensor) -> torch.Tensor:
+        """V from inputs already normalised (PPO normalises its batch once per update)."""
+        return self.value(z).squeeze(-1)
 
 
 class PolicyAverage:
@@ -191,7 +195,7 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
             adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(idx) > 1 else adv
             surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
             kl_prior = gaussian_kl(mean, log_std.exp(), batch.prior_mean[idx], batch.prior_std[idx]).mean()
-            value_loss = (ac.value(value_inputs[idx]).squeeze(-1) - batch.returns[idx]).pow(2).mean()
+            value_loss = (ac.v_normalized(value_inputs[idx]) - batch.returns[idx]).pow(2).mean()
             policy_loss = -surrogate + cfg.kl_coef * kl_prior
             loss = cfg.value_coef * value_loss + (policy_loss if update_policy else 0.0)
             optimizer.zero_grad()

@@ -74,8 +74,7 @@ class SubgoalPolicy(nn.Module):
         """The controller's normalised inputs [observation, subgoal relative to the position]: f is frozen, so
         PPO computes them once per batch (`ppo_update`), not once per minibatch."""
         observation, position, goal = self._split(x)
-        with torch.no_grad():
-            subgoal = self.predictor(position, goal if self.predictor.context_dim else None)
+        subgoal = self.predictor(position, goal if self.predictor.context_dim else None)  # frozen: no gradient
         relative = aim_through(subgoal - position, self.min_subgoal_cells)
         return self.controller.prepare(torch.cat([observation, relative], dim=-1))
 
