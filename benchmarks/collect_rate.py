@@ -6,7 +6,8 @@ What `xmorph train --expert point --imitator ant` collects with: the ant in the 
 (the shipped controller steered at f's subgoals, f trained as the default run trains it). Each round measures,
 in one process, the bare environment's step rate under random actions, the per-step cost of the policy mean
 alone, and `collect`'s step rate with each number of envs in `--envs` (`num_envs`: blocks of the steps in
-parallel threads; this checkout only). With `--against REV` the same measurement runs on REV's code (a temporary git
+parallel threads; this checkout only), beside the body's physics alone in as many threads (`physics_rate`: the
+ceiling of threading on this machine). With `--against REV` the same measurement runs on REV's code (a temporary git
 worktree, imported in a child process), alternating with this checkout's round by round so that both see the
 same machine load; the result has the medians of each and their ratios. Writes benchmarks/results/NAME.json (collect_rate.json).
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import json
 import os
 import statistics
@@ -75,7 +77,36 @@ def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str
         collect(copies[:n], policy, steps, rng, inputs_of)
         rate = steps / (time.perf_counter() - start)
         out.update({f"collect_steps_per_second_{n}_envs": rate, f"collect_fraction_of_bare_{n}_envs": rate / bare})
+    for n in sorted({1, *envs}):
+        out[f"physics_steps_per_second_{n}_threads"] = physics_rate(env, steps, n, rng)
     return out
+
+
+def physics_rate(env, steps: int, threads: int, rng) -> float:
+    """Steps/s of the body's physics alone (`mj_step` over the env's frame skip, which releases the GIL) in
+    `threads` threads at once, each on its own copy of the env's state under random controls: the most that
+    collecting in that many envs could reach on this machine, with no Python at all between the steps."""
+    import threading
+
+    import mujoco
+
+    maze = env.unwrapped
+    model, frame_skip = maze.model, maze.body_env.frame_skip
+    controls = rng.uniform(-1.0, 1.0, (steps // threads, model.nu))
+    datas = [copy.copy(maze.data) for _ in range(threads)]
+
+    def run(data) -> None:
+        for u in controls:
+            data.ctrl[:] = u
+            mujoco.mj_step(model, data, nstep=frame_skip)
+
+    workers = [threading.Thread(target=run, args=(d,)) for d in datas]
+    start = time.perf_counter()
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    return len(controls) * threads / (time.perf_counter() - start)
 
 
 def _child_round(tree: Path, steps: int, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
@@ -127,7 +158,9 @@ def main() -> None:
           f"({m['collect_fraction_of_bare']:.0%}), policy mean {m['policy_mean_us']:.0f} us")
     for n in (n for n in args.envs if n > 1):
         print(f"  in {n} envs: collect {m[f'collect_steps_per_second_{n}_envs']:.0f} steps/s "
-              f"({m[f'collect_fraction_of_bare_{n}_envs']:.2f}x bare)")
+              f"({m[f'collect_fraction_of_bare_{n}_envs']:.2f}x bare); physics alone in {n} threads "
+              f"{m[f'physics_steps_per_second_{n}_threads']:.0f} steps/s "
+              f"({m[f'physics_steps_per_second_{n}_threads'] / m['bare_steps_per_second']:.2f}x bare)")
     if theirs:
         print(f"{args.against}: collect {before['collect_fraction_of_bare']:.0%} of bare, policy mean "
               f"{before['policy_mean_us']:.0f} us; speedup: policy mean {result['policy_mean_speedup']:.2f}x, "

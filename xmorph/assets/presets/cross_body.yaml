@@ -12,3 +12,5 @@ fields:
   num_envs: 2                 # an iteration's steps in two envs at once (blocks of 1024 >= the mazes' limits)
   value_hidden: [64, 64]      # the value network: 2x64, not 3x256, which held most of the weights PPO trains
   eval_every: 20              # five progress evaluations in the default 100 iterations, not ten
+  ppo:
+    minibatch_size: 256       # PPO's minibatches of 256, not 128: half the steps, each cheaper per state
