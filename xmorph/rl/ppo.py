@@ -58,6 +58,7 @@ class PPOConfig(Config):
     epochs: int = 10
     """Passes over the iteration's batch."""
     minibatch_size: int = 128
+    """States per gradient step (the batch is passed over in minibatches, `epochs` times)."""
     gamma: float = 0.99
     gae_lambda: float = 0.95
     clip: float = 0.2
