@@ -102,7 +102,8 @@ def antmaze() -> tuple[str, dict]:
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
-MAZES_SOURCES = ["antmaze_mazes", "antmaze_mazes_value64", "antmaze_mazes_large_value64"]
+MAZES_SOURCES = ["antmaze_mazes", "antmaze_mazes_value64", "antmaze_mazes_large_value64", "antmaze_umaze_minibatch256",
+                 "antmaze_medium_minibatch256"]
 """`xmorph suite benchmarks/experiments/mazes.yaml` summaries; a later one replaces an earlier one's mazes."""
 
 
