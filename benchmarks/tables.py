@@ -645,9 +645,11 @@ def _rover_line(data: dict) -> str:
     if not data.get("rows"):
         return f"| point -> rover (its own MJCF and controller) | not measured yet | {details} |"
     shown = "; ".join(f"{r['maze']} {r['mean']:.2f} (init {r['init_mean']:.2f})" for r in data["rows"])
+    seeds = max(len(r["per_seed"]) for r in data["rows"])
     minutes = data["controller"]["train_seconds"] / 60
     return (f"| point -> rover, a wheeled robot with its own MJCF and a controller trained from scratch "
-            f"({minutes:.0f} min), the default command, success over 100 episodes | {shown} | {details} |")
+            f"({minutes:.0f} min), the default command, success over 100 episodes per seed, {seeds} "
+            f"seed{'s' if seeds > 1 else ''} | {shown} | {details} |")
 
 
 def _speed_line() -> str:
