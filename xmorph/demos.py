@@ -90,10 +90,7 @@ def body_states(observation: np.ndarray, achieved_goal: np.ndarray, goal_in_obse
 def rollout(env: gym.Env, policy: Callable[[Any], np.ndarray], seed: int | None = None,
             options: dict[str, Any] | None = None) -> Trajectory:
     """Run one episode of `policy` in a (wrapped) MazeEnv, or in a task with flat observations, and record it."""
-    maze_env = env.unwrapped
     obs, info = env.reset(seed=seed, options=options)
-    if not isinstance(obs, dict):
-        return _flat_rollout(env, policy, obs)
     if hasattr(policy, "reset"):
         policy.reset()
     observations, infos = [obs], [info]
@@ -106,14 +103,22 @@ def rollout(env: gym.Env, policy: Callable[[Any], np.ndarray], seed: int | None 
         rewards.append(reward)
         observations.append(obs)
         infos.append(info)
+    actions = np.array(actions).reshape(len(actions), -1)
+    rewards = np.array(rewards, dtype=np.float64)
+    if not isinstance(obs, dict):  # a standard task: its observations are its states
+        return Trajectory(observations=np.array(observations, dtype=np.float64), achieved_goals=None,
+                          desired_goals=None, positions=None, actions=actions, rewards=rewards,
+                          success=np.zeros(len(observations), bool), terminated=bool(terminated),
+                          truncated=bool(truncated))
+    maze_env = env.unwrapped
     achieved = np.array([o["achieved_goal"] for o in observations])
     return Trajectory(
         observations=np.array([o["observation"] for o in observations]),
         achieved_goals=achieved,
         desired_goals=np.array([o["desired_goal"] for o in observations]),
         positions=maze_env.to_goal_space(achieved),
-        actions=np.array(actions).reshape(len(actions), -1),
-        rewards=np.array(rewards, dtype=np.float64),
+        actions=actions,
+        rewards=rewards,
         success=np.array([i["success"] for i in infos], dtype=bool),
         goal_cell_reached=np.array([i.get("goal_cell_reached", False) for i in infos], dtype=bool),
         terminated=bool(terminated),
@@ -122,21 +127,6 @@ def rollout(env: gym.Env, policy: Callable[[Any], np.ndarray], seed: int | None 
         goal_in_observation=maze_env.morphology.goal_in_observation,
         cell_size=maze_env.cell_size,
     )
-
-
-def _flat_rollout(env: gym.Env, policy: Callable, obs: np.ndarray) -> Trajectory:
-    observations, actions, rewards = [obs], [], []
-    terminated = truncated = False
-    while not (terminated or truncated):
-        action = np.asarray(policy(obs), dtype=np.float64)
-        obs, reward, terminated, truncated, _ = env.step(action)
-        actions.append(action)
-        rewards.append(reward)
-        observations.append(obs)
-    return Trajectory(observations=np.array(observations, dtype=np.float64), achieved_goals=None,
-                      desired_goals=None, positions=None, actions=np.array(actions).reshape(len(actions), -1),
-                      rewards=np.array(rewards, dtype=np.float64), success=np.zeros(len(observations), bool),
-                      terminated=bool(terminated), truncated=bool(truncated))
 
 
 def collect_demonstrations(env: gym.Env, policy: Callable, n: int, seed: int = 0, only_successful: bool = True,
