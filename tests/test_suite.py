@@ -172,6 +172,23 @@ def test_one_table_of_an_experiment_is_its_groups_of_one_label():
         select_groups(ablations, ["table5"])
 
 
+def test_one_value_of_a_grid_runs_only_its_cells():
+    from xmorph.errors import XmorphError
+    from xmorph.suite import experiment_cells, experiment_groups, load_experiment, select_grid, select_groups
+
+    ablations = load_experiment("benchmarks/experiments/standard_ablations.yaml")
+    demos = {(body, 50): f"xmorph/{body}-expert-50-v0" for body in ("half_cheetah", "hopper")}
+    table4 = select_groups(ablations, ["table4"])
+    cells = experiment_cells(experiment_groups(select_grid(table4, {"vae_beta": None})), demos)
+    assert {c.config["vae_beta"] for c in cells} == {None} and len(cells) == 2
+    whole = {c.name: c for c in experiment_cells(experiment_groups(table4), demos)}
+    assert all(whole[c.name].config == c.config for c in cells)  # the same cells as in the whole grid
+    two = experiment_cells(experiment_groups(select_grid(table4, {"vae_beta": [0.1, 0.01]})), demos)
+    assert {c.config["vae_beta"] for c in two} == {0.1, 0.01} and len(two) == 4
+    with pytest.raises(XmorphError, match="no grid holds 'kl_coef'.*beta, vae_beta"):
+        select_grid(ablations, {"kl_coef": 0.5})
+
+
 def test_a_partial_ppo_override_keeps_each_methods_own_defaults():
     """`--set ppo.target_kl=...` reaches every method's PPO without resetting, e.g., GAIL's kl_coef 0."""
     from xmorph.baselines.adversarial import AdversarialConfig

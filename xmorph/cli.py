@@ -18,7 +18,7 @@ import yaml
 
 import xmorph
 from xmorph.assets import EXPERTS_DIR
-from xmorph.config import list_presets, merge, parse_overrides
+from xmorph.config import list_presets, merge, parse_assignments, parse_overrides
 from xmorph.controller import ControllerConfig, GoalController, path_following, reach_accuracy, ship
 from xmorph.demos import collect_demonstrations, save_minari
 from xmorph.errors import XmorphError
@@ -31,7 +31,7 @@ from xmorph.morphology import get_morphology, load_morphology_dir
 from xmorph.rl.algorithm import TrainingDiverged
 from xmorph.rl.policy import Actor, load_policy, load_policy_module, saved_config
 from xmorph.runs import Run, default_run_name, latest_checkpoint
-from xmorph.suite import experiment_names, load_experiment, run_experiment, select_groups
+from xmorph.suite import experiment_names, load_experiment, run_experiment, select_grid, select_groups
 from xmorph.video import check_video_path, record_video
 
 RUNS_DIR = "runs"
@@ -182,6 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-episodes", type=int, default=None)
     p.add_argument("--groups", nargs="+", default=None, metavar="LABEL",
                    help="only the experiment's groups with these labels (e.g. one ablation table)")
+    p.add_argument("--grid", action="append", default=[], metavar="FIELD=VALUES",
+                   help="replace a grid's values for this field, e.g. --groups table3 --grid beta=0.1 or "
+                        "--grid 'beta=[0.1, 0.01]' (repeatable; values are YAML)")
     p.add_argument("--address", default=None, help="a Ray cluster (default: a local Ray instance)")
     p.add_argument("--num-cpus", type=int, default=None,
                    help="cells run at once on the local Ray instance (default: every core)")
@@ -451,6 +454,8 @@ def cmd_suite(args: argparse.Namespace) -> int:
     experiment = load_experiment(args.experiment)
     if args.groups:
         experiment = select_groups(experiment, args.groups)
+    if args.grid:
+        experiment = select_grid(experiment, parse_assignments(args.grid, "--grid"))  # a grid's keys stay dotted
     keys = ("imitators", "methods", "mazes", "seeds", "steps", "iterations", "steps_per_iteration", "num_demos",
             "eval_episodes")
     overrides = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}

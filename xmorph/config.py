@@ -63,16 +63,21 @@ def merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, An
     return out
 
 
-def parse_overrides(items: Iterable[str], flag: str = "--set") -> dict[str, Any]:
-    """``NAME=VALUE`` strings as a mapping, the values parsed as YAML (numbers, lists, booleans, null); a dotted
-    NAME (``ppo.target_kl``) sets a field of a nested config."""
+def parse_assignments(items: Iterable[str], flag: str = "--set") -> dict[str, Any]:
+    """``NAME=VALUE`` strings as a flat mapping, the values parsed as YAML (numbers, lists, booleans, null)."""
     flat: dict[str, Any] = {}
     for item in items:
         if "=" not in item:
             raise ConfigError(f"{flag} {item}: expected NAME=VALUE")
         key, value = item.split("=", 1)
         flat[key.strip()] = yaml_value(value)
-    return unflatten(flat, flag)
+    return flat
+
+
+def parse_overrides(items: Iterable[str], flag: str = "--set") -> dict[str, Any]:
+    """``NAME=VALUE`` strings as a mapping (`parse_assignments`); a dotted NAME (``ppo.target_kl``) sets a field
+    of a nested config."""
+    return unflatten(parse_assignments(items, flag), flag)
 
 
 def unflatten(values: Mapping[str, Any], flag: str = "--set") -> dict[str, Any]:

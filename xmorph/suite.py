@@ -332,6 +332,25 @@ def select_groups(experiment: dict[str, Any], labels: list[str]) -> dict[str, An
     return {**experiment, "groups": [g for g in experiment["groups"] if g.get("label") in labels]}
 
 
+def select_grid(experiment: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
+    """The experiment with each named grid field's values replaced, wherever a grid holds that field (one beta
+    of an ablation's grid: ``{"beta": [0.1]}``); a single value counts as a list of one. A field that no grid
+    holds is an error: the run would otherwise be the whole grid."""
+    values = {field: list(v) if isinstance(v, (list, tuple)) else [v] for field, v in values.items()}
+    grids = [g.get("grid") or {} for g in [experiment, *experiment.get("groups", [])]]
+    held = sorted({field for grid in grids for field in grid})
+    missing = [field for field in values if field not in held]
+    if missing:
+        raise XmorphError(f"experiment {experiment['name']}: no grid holds {missing[0]!r} (grid fields: "
+                          f"{', '.join(held) or 'none'})")
+
+    def narrowed(group: dict[str, Any]) -> dict[str, Any]:
+        grid = group.get("grid")
+        return {**group, "grid": {f: values.get(f, v) for f, v in grid.items()}} if grid else group
+
+    return {**narrowed(experiment), "groups": [narrowed(g) for g in experiment.get("groups", [])]}
+
+
 def experiment_groups(experiment: dict[str, Any], overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
     """The experiment's groups, each with every key resolved (its own, else the experiment's, else the default);
     `overrides` (the command line's) replace a key in every group, except `set`, which is merged; a budget given
