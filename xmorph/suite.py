@@ -348,7 +348,10 @@ def select_grid(experiment: dict[str, Any], values: dict[str, Any]) -> dict[str,
         grid = group.get("grid")
         return {**group, "grid": {f: values.get(f, v) for f, v in grid.items()}} if grid else group
 
-    return {**narrowed(experiment), "groups": [narrowed(g) for g in experiment.get("groups", [])]}
+    out = narrowed(experiment)
+    if "groups" in experiment:
+        out["groups"] = [narrowed(g) for g in experiment["groups"]]
+    return out
 
 
 def experiment_groups(experiment: dict[str, Any], overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
