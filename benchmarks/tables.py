@@ -662,7 +662,17 @@ def _speed_line() -> str:
     if before:
         shown += (f" (at {run['against']}: {before['train_wall_seconds']:.0f} s, "
                   f"{before['evaluation']['successes']}/100; {run['speedup']['train']:.1f}x)")
-    return f"| the default main job (point -> ant, U-maze), training time on 2 CPU cores | {shown} | {details} |"
+    if (RESULTS / "collect_rate_physics_ceiling.json").is_file():
+        ceiling = _load("collect_rate_physics_ceiling")["median"]
+        physics = ceiling["physics_steps_per_second_2_threads"] / ceiling["bare_steps_per_second"]
+        shown += (f"; collection in two envs {ceiling['collect_fraction_of_bare_2_envs']:.2f}x the bare env's "
+                  f"steps/s (the physics alone in two threads: {physics:.2f}x)")
+    if (RESULTS / "controller_rate.json").is_file():
+        controller = _load("controller_rate")
+        shown += (f"; the ant's controller trains at {controller['speedup']['env_steps_per_second']:.2f}x the env "
+                  f"steps/s of {controller['against']}")
+    return (f"| the default main job (point -> ant, U-maze), training time on 2 CPU cores; collection and the "
+            f"controller's training, speed-ups | {shown} | {details} |")
 
 
 def _standard_line(data: dict) -> str:
