@@ -267,8 +267,9 @@ def variants() -> tuple[str, dict]:
                      "init_success": r["init"]["success_rate"], "final_success": r["final"]["success_rate"],
                      "final_flip_rate": r["final"]["flip_rate"], "commit": r["commit"][:7],
                      "load_average_1min": r["machine"]["load_average_1min"], "note": r.get("note", "")})
-    lines = ["| body | maze | controller | gain | adaptation: steps, min | SAIL: steps, min | training min (wall) | "
-             "success: init -> final | flips | commit |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| body | maze | seed | controller | gain | adaptation: steps, min | SAIL: steps, min | training min (wall) "
+             "| success: init -> final | flips | commit |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     notes = []
     for r in rows:
         wall = f" ({r['wall_minutes']:.0f})" if r["wall_minutes"] else ""
@@ -276,7 +277,7 @@ def variants() -> tuple[str, dict]:
         if r["note"]:
             notes.append(f"[{len(notes) + 1}] {r['note']}")
         body = f"{r['imitator']} [{len(notes)}]" if r["note"] else r["imitator"]
-        lines.append(f"| {body} | {r['maze']} | {r['controller']} | {gain} | {r['adaptation_env_steps']:,}, "
+        lines.append(f"| {body} | {r['maze']} | {r['seed']} | {r['controller']} | {gain} | {r['adaptation_env_steps']:,}, "
                      f"{r['adaptation_minutes']:.1f} | {r['sail_env_steps']:,}, {r['sail_minutes']:.1f} | "
                      f"{r['training_minutes']:.1f}{wall} | {r['init_success']:.2f} -> {r['final_success']:.2f} | "
                      f"{r['final_flip_rate']:.2f} | {r['commit']} |")
@@ -634,10 +635,20 @@ def _variants_line(rows: list[dict]) -> str:
     details = "[new bodies](docs/experiments/antmaze.md#new-bodies)"
     if not rows:
         return f"| a variant of the ant with no controller, end to end | not measured yet | {details} |"
-    shown = "; ".join(f"{r['imitator']} {r['final_success']:.2f} in {r['training_minutes']:.0f} min" for r in rows
-                      if not r["note"])
+    bodies: dict[str, list[dict]] = {}
+    for r in sorted((r for r in rows if not r["note"]), key=lambda r: r["seed"]):
+        bodies.setdefault(r["imitator"], []).append(r)
+
+    def body_text(name: str, runs: list[dict]) -> str:
+        minutes = sorted(round(r["training_minutes"]) for r in runs)
+        spread = f"{minutes[0]}" if minutes[0] == minutes[-1] else f"{minutes[0]}-{minutes[-1]}"
+        return f"{name} {_spread([r['final_success'] for r in runs])} in {spread} min"
+
+    shown = "; ".join(body_text(name, runs) for name, runs in bodies.items())
+    seeds = max((len(runs) for runs in bodies.values()), default=0)
     return (f"| a variant of the ant with no controller of its own, U-maze, end to end (controller adapted, then "
-            f"SAIL's 100 iterations), success over 100 episodes | {shown} | {details} |")
+            f"SAIL's 100 iterations), success over 100 episodes{' per seed' if seeds > 1 else ''} | {shown} | "
+            f"{details} |")
 
 
 def _rover_line(data: dict) -> str:
