@@ -267,8 +267,8 @@ def variants() -> tuple[str, dict]:
                      "init_success": r["init"]["success_rate"], "final_success": r["final"]["success_rate"],
                      "final_flip_rate": r["final"]["flip_rate"], "commit": r["commit"][:7],
                      "load_average_1min": r["machine"]["load_average_1min"], "note": r.get("note", "")})
-    lines = ["| body | maze | seed | controller | gain | adaptation: steps, min | SAIL: steps, min | training min (wall) "
-             "| success: init -> final | flips | commit |",
+    lines = ["| body | maze | seed | controller | gain | adaptation: steps, min | SAIL: steps, min | "
+             "training min (wall) | success: init -> final | flips | commit |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     notes = []
     for r in rows:
@@ -277,7 +277,8 @@ def variants() -> tuple[str, dict]:
         if r["note"]:
             notes.append(f"[{len(notes) + 1}] {r['note']}")
         body = f"{r['imitator']} [{len(notes)}]" if r["note"] else r["imitator"]
-        lines.append(f"| {body} | {r['maze']} | {r['seed']} | {r['controller']} | {gain} | {r['adaptation_env_steps']:,}, "
+        lines.append(f"| {body} | {r['maze']} | {r['seed']} | {r['controller']} | {gain} | "
+                     f"{r['adaptation_env_steps']:,}, "
                      f"{r['adaptation_minutes']:.1f} | {r['sail_env_steps']:,}, {r['sail_minutes']:.1f} | "
                      f"{r['training_minutes']:.1f}{wall} | {r['init_success']:.2f} -> {r['final_success']:.2f} | "
                      f"{r['final_flip_rate']:.2f} | {r['commit']} |")
