@@ -36,10 +36,11 @@ def main() -> None:
     cfg = ControllerConfig(morphology=args.morphology, maze=args.maze)
     rows = []
     for label, path in controllers.items():
+        policy = load_policy_module(path)
         for gain in args.gains:
+            policy.with_gain(gain)
             for ahead in args.aheads:
-                walked = path_following(load_policy_module(path).with_gain(gain), cfg, episodes=args.walks,
-                                        ahead=ahead)
+                walked = path_following(policy, cfg, episodes=args.walks, ahead=ahead)
                 rows.append({"controller": label, "gain": gain, "ahead_cells": ahead,
                              "fall_rate": walked["fall_rate"], "cells_per_100_steps": 100 * walked["cells_per_step"]})
                 print(rows[-1], flush=True)
