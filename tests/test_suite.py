@@ -460,12 +460,17 @@ def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
     common = ["--disable-usage-stats", "--include-dashboard=false"]
     env = {**os.environ, "RAY_worker_niceness": "0", "RAY_AUTH_TOKEN_PATH": str(token)}
     # `ray start --block` keeps each node's processes in the foreground, so that stopping them here touches no
-    # other Ray instance on the machine (`ray stop` would stop every one)
+    # other Ray instance on the machine (`ray stop` would stop every one). A shell's background job ignores
+    # SIGINT, and its children inherit that: each node gets SIGINT back, or it would not stop on it.
     nodes = []
+
+    def sigint_back():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
     try:
         nodes.append(subprocess.Popen([ray, "start", "--head", f"--port={port}", "--num-cpus=0", "--block",
                                        "--node-ip-address=127.0.0.1", *common], env=env, start_new_session=True,
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                      preexec_fn=sigint_back, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:  # the head's GCS is listening
             with socket.socket() as s:
@@ -475,7 +480,8 @@ def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):
             time.sleep(0.5)
         nodes.append(subprocess.Popen([ray, "start", f"--address={address}", "--num-cpus=1", "--block",
                                        "--node-ip-address=127.0.0.1", "--disable-usage-stats"], env=env,
-                                      start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                      start_new_session=True, preexec_fn=sigint_back, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL))
         sweep = tmp_path / "lr.yaml"
         sweep.write_text(yaml.safe_dump({"methods": ["bc"], "expert": "point", "imitators": ["point"],
                                          "num_demos": 2, "set": {"updates": 20, "hidden": [16]},
