@@ -95,12 +95,16 @@ def test_ablation_switches_run(tmp_path, switches):
 
 
 def test_train_command_same_body(cli, tmp_path):
+    small = ["predictor_epochs=5", "inverse_pretrain_updates=50", "pretrain_updates=50", "explore_steps=1000"]
     code, out, err = cli("train", "--expert", "point", "--imitator", "point", "--iterations", "1",
-                         "--num-demos", "3", "--runs-dir", str(tmp_path), "--name", "r", "--no-wasserstein")
+                         "--num-demos", "3", "--runs-dir", str(tmp_path), "--name", "r", "--no-wasserstein",
+                         *[arg for s in small for arg in ("--set", s)])
     assert code == 0, err
     assert (tmp_path / "r" / "config.yaml").is_file() and (tmp_path / "r" / "checkpoints" / "latest.pt").is_file()
+    assert Run(tmp_path / "r", resume=True).config["predictor_epochs"] == 5
     code, out, err = cli("evaluate", str(tmp_path / "r"), "--episodes", "2")
-    assert code == 0, err and "success" in out
+    assert code == 0, err
+    assert "success" in out
 
 
 @pytest.mark.parametrize("maze", ["umaze", "medium", "large"])
