@@ -59,3 +59,25 @@ def test_bad_maps_are_rejected_with_the_field(grid, problem):
 def test_unknown_maze_lists_known():
     with pytest.raises(XmorphError, match="registered mazes: arena, large, medium.*umaze"):
         get_maze("labyrinth")
+
+
+def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
+    from xmorph.config import ConfigError
+    from xmorph.sail.algorithm import SAIL
+
+    corridor = [[1, 1, 1, 1, 1], [1, "r", 0, "g", 1], [1, 1, 1, 1, 1]]
+    xmorph.register_maze(name="t_long", map=corridor, presets={"cross_body": {"subgoal_cells": 0.7}})
+    assert get_maze("t_long").summary()["presets"] == {"cross_body": {"subgoal_cells": 0.7}}
+    cross = SAIL(expert="point", imitator="ant", maze="t_long").config
+    assert cross.preset == "cross_body" and cross.subgoal_cells == 0.7
+    assert cross.min_subgoal_cells == SAIL(expert="point", imitator="ant", maze="umaze").config.min_subgoal_cells
+    assert SAIL(expert="point", imitator="ant", maze="t_long", subgoal_cells=0.5).config.subgoal_cells == 0.5
+    assert SAIL(expert="point", imitator="point", maze="t_long").config.subgoal_cells is None  # another preset
+    assert get_maze("large").presets["cross_body"]["subgoal_cells"] > \
+        SAIL(expert="point", imitator="ant", maze="umaze").config.subgoal_cells
+
+    with pytest.raises(SpecError, match="unknown preset 'cross_bodies'"):
+        xmorph.register_maze(name="t_typo", map=corridor, presets={"cross_bodies": {"subgoal_cells": 0.7}})
+    xmorph.register_maze(name="t_field", map=corridor, presets={"cross_body": {"subgoal_cell": 0.7}})
+    with pytest.raises(ConfigError, match=r"maze 't_field' .*presets\.cross_body\.subgoal_cell is not a SAIL"):
+        SAIL(expert="point", imitator="ant", maze="t_field")

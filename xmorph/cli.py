@@ -283,6 +283,12 @@ def _load_user_dirs(args: argparse.Namespace) -> None:
 # ---- commands --------------------------------------------------------------------------------------------------
 
 
+def _maze_settings(cfg) -> str:
+    """What the maze's YAML changes in the run's preset, as the train command says it."""
+    settings = get_maze(cfg.maze).presets.get(cfg.preset, {}) if getattr(cfg, "maze", None) else {}
+    return f"; the maze sets {', '.join(f'{k}={v}' for k, v in settings.items())}" if settings else ""
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     cls = method_class(args.method)
     if args.resume:
@@ -293,7 +299,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     cfg = model.config
     run_dir = Path(args.runs_dir) / (args.name or default_run_name(*model.run_name_parts()))
     print(f"training {args.method}: {args.expert} -> {args.imitator} in {args.maze}"
-          + (f" (preset {cfg.preset})" if hasattr(cfg, "preset") else "") + f"; run folder {run_dir}")
+          + (f" (preset {cfg.preset}{_maze_settings(cfg)})" if hasattr(cfg, "preset") else "")
+          + f"; run folder {run_dir}")
     model.learn(run_dir=run_dir)
     print(f"run {run_dir}: {_final_line(model.run.metrics()[-1])}")
     print(f"evaluate it with: xmorph evaluate {run_dir} --episodes 100")

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from xmorph.assets import MAZES_DIR
+from xmorph.config import list_presets
 from xmorph.errors import SpecError
 from xmorph.registry import SpecRegistry, read_yaml
 
@@ -40,6 +41,9 @@ class Maze:
     """Time limit per morphology name, with a ``default`` for bodies not listed."""
     cell_size: Mapping[str, float] = field(default_factory=dict)
     """Per-morphology override of the body's own `maze_cell_size`."""
+    presets: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Per preset (``cross_body``, ...), the settings this maze changes: applied over the preset's own values
+    and under the user's (a maze with long corridors may want subgoals further ahead)."""
     source: str = "<python>"
 
     # ---- grid ---------------------------------------------------------------------------------------------
@@ -120,6 +124,7 @@ class Maze:
             "goal_cells": [list(c) for c in self.goal_cells],
             "max_episode_steps": dict(self.max_episode_steps),
             "cell_size": dict(self.cell_size),
+            "presets": {name: dict(values) for name, values in self.presets.items()},
             "map": "\n".join("".join({1: "#", 0: ".", "r": "S", "g": "G", "c": "*"}[x] for x in row)
                              for row in self.map),
         }
@@ -164,7 +169,7 @@ def load_maze_dir(directory: str | os.PathLike) -> list[Maze]:
 
 
 def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
-    known = {"name", "map", "title", "description", "max_episode_steps", "cell_size"}
+    known = {"name", "map", "title", "description", "max_episode_steps", "cell_size", "presets"}
     for key in data:
         if key not in known:
             raise SpecError(source, key, f"unknown field; known fields: {', '.join(sorted(known))}")
@@ -195,9 +200,17 @@ def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
     if not isinstance(cell_size, dict) or not all(isinstance(v, (int, float)) and v > 0
                                                   for v in cell_size.values()):
         raise SpecError(source, "cell_size", "must map morphology names to positive sizes in metres")
+    presets = data.get("presets", {}) or {}
+    if not isinstance(presets, dict) or not all(isinstance(k, str) and isinstance(v, dict)
+                                                for k, v in presets.items()):
+        raise SpecError(source, "presets", "must map preset names to mappings of settings, e.g. "
+                                           "{cross_body: {subgoal_cells: 0.8}}")
+    unknown = sorted(set(presets) - set(list_presets()))
+    if unknown:
+        raise SpecError(source, "presets", f"unknown preset {unknown[0]!r}; known: {', '.join(list_presets())}")
     maze = Maze(name=name, map=tuple(tuple(r) for r in grid), title=data.get("title") or _camel(name),
                 description=data.get("description", ""), max_episode_steps=steps, cell_size=cell_size,
-                source=source)
+                presets=presets, source=source)
     if not maze.free_cells:
         raise SpecError(source, "map", "has no free cell")
     if all(s == g for s in maze.start_cells for g in maze.goal_cells):

@@ -34,6 +34,7 @@ from xmorph.controller import (ControllerConfig, GoalController, adaptation_conf
                                shipped_controller)
 from xmorph.demos import Trajectory
 from xmorph.errors import XmorphError
+from xmorph.maze import Maze, get_maze
 from xmorph.morphology import get_morphology
 from xmorph.rl.algorithm import OnPolicyAlgorithm, OnPolicyConfig
 from xmorph.rl.nets import adam, as_tensor
@@ -196,6 +197,17 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
                                    policy=policy)
 
 
+def maze_preset_settings(maze: str | Maze, preset: str) -> dict[str, Any]:
+    """The settings a maze's YAML changes in `preset` (`Maze.presets`), checked against SAILConfig's fields."""
+    spec = get_maze(maze)
+    settings = dict(spec.presets.get(preset, {}))
+    fields = {f.name for f in dataclasses.fields(SAILConfig)}
+    for key in settings:
+        if key not in fields:
+            raise ConfigError(f"maze {spec.name!r} ({spec.source}): presets.{preset}.{key} is not a SAIL setting")
+    return settings
+
+
 def preset_for(expert: str, imitator: str, maze: str | None) -> str:
     """The preset of a pair: `cross_body` for another body in a maze, `mismatch_body` for another body on a
     standard task, `none` for one body imitating itself."""
@@ -227,10 +239,13 @@ class SAIL(OnPolicyAlgorithm):
             return (config.replace(**overrides) if overrides else config).resolved()
         values = {**(config or {}), **overrides}
         name = values.get("preset", "auto")
+        maze = values.get("maze", "umaze")
         if name == "auto":
-            name = preset_for(values.get("expert", "point"), values.get("imitator", "point"),
-                              values.get("maze", "umaze"))
-        return SAILConfig.from_dict(merge(load_preset(name), {**values, "preset": name})).resolved()
+            name = preset_for(values.get("expert", "point"), values.get("imitator", "point"), maze)
+        preset = load_preset(name)
+        if maze:  # what the maze changes in the preset, under the user's own values
+            preset = merge(preset, maze_preset_settings(maze, name))
+        return SAILConfig.from_dict(merge(preset, {**values, "preset": name})).resolved()
 
     def run_name_parts(self) -> list[str]:
         cfg = self.config
