@@ -288,9 +288,13 @@ def variants() -> tuple[str, dict]:
 
 
 # ---- a robot of another kind ------------------------------------------------------------------------------------
+ROVER_SOURCES = ["rover_mazes", "rover_large_maze"]
+"""`xmorph suite benchmarks/experiments/rover.yaml` summaries (the U and medium mazes; the large one)."""
+
+
 def rover() -> tuple[str, dict]:
-    """The rover's controller (trained from scratch, shipped) and point -> rover in the U and medium mazes, from
-    the summary of `xmorph suite benchmarks/experiments/rover.yaml`."""
+    """The rover's controller (trained from scratch, shipped) and point -> rover in the built-in mazes, from the
+    summaries of `xmorph suite benchmarks/experiments/rover.yaml`."""
     made = json.loads((ROOT / "xmorph" / "assets" / "morphologies" / "rover" / "controller.json").read_text())
     walk = made["path_following"]
     lines = [f"Controller: `{made['made_by']}`, {made['train_seconds'] / 60:.1f} min of training; it reaches "
@@ -298,11 +302,12 @@ def rover() -> tuple[str, dict]:
              f"{100 * walk['cells_per_step']:.2f} cells per 100 steps, falling in {walk['fall_rate']:.0%} of "
              f"{walk['walks']} walks.", ""]
     data: dict[str, Any] = {"controller": made}
-    if (RESULTS / "rover_mazes.json").is_file():
-        summary = _load("rover_mazes")
-        markdown, table = cells_table(summary["cells"])
+    summaries = [_load(name) for name in ROVER_SOURCES if (RESULTS / f"{name}.json").is_file()]
+    if summaries:
+        markdown, table = cells_table([cell for summary in summaries for cell in summary["cells"]])
         lines.append(markdown.rstrip("\n"))
-        lines.append(f"\nFrom `{summary['command']}` at {summary['commit'][:7]}.")
+        lines.append("")
+        lines += [f"From `{summary['command']}` at {summary['commit'][:7]}.  " for summary in summaries]
         data.update(table)
     else:
         lines.append("Point -> rover: not measured yet.")

@@ -66,18 +66,23 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     from xmorph.sail.algorithm import SAIL
 
     corridor = [[1, 1, 1, 1, 1], [1, "r", 0, "g", 1], [1, 1, 1, 1, 1]]
-    xmorph.register_maze(name="t_long", map=corridor, presets={"cross_body": {"subgoal_cells": 0.7}})
-    assert get_maze("t_long").summary()["presets"] == {"cross_body": {"subgoal_cells": 0.7}}
-    cross = SAIL(expert="point", imitator="ant", maze="t_long").config
-    assert cross.preset == "cross_body" and cross.subgoal_cells == 0.7
-    assert cross.min_subgoal_cells == SAIL(expert="point", imitator="ant", maze="umaze").config.min_subgoal_cells
+    presets = {"cross_body": {"ant": {"subgoal_cells": 0.7}, "default": {"subgoal_cells": 0.6}}}
+    xmorph.register_maze(name="t_long", map=corridor, presets=presets)
+    assert get_maze("t_long").summary()["presets"] == presets
+    umaze = SAIL(expert="point", imitator="ant", maze="umaze").config
+    ant = SAIL(expert="point", imitator="ant", maze="t_long").config
+    assert ant.preset == "cross_body" and ant.subgoal_cells == 0.7 and ant.min_subgoal_cells == umaze.min_subgoal_cells
+    assert SAIL(expert="point", imitator="rover", maze="t_long").config.subgoal_cells == 0.6  # the default
     assert SAIL(expert="point", imitator="ant", maze="t_long", subgoal_cells=0.5).config.subgoal_cells == 0.5
     assert SAIL(expert="point", imitator="point", maze="t_long").config.subgoal_cells is None  # another preset
-    assert get_maze("large").presets["cross_body"]["subgoal_cells"] > \
-        SAIL(expert="point", imitator="ant", maze="umaze").config.subgoal_cells
+    # the large maze's entry is the ant's alone: another body keeps the preset's subgoals
+    assert get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"] > umaze.subgoal_cells
+    assert SAIL(expert="point", imitator="rover", maze="large").config.subgoal_cells == umaze.subgoal_cells
 
     with pytest.raises(SpecError, match="unknown preset 'cross_bodies'"):
-        xmorph.register_maze(name="t_typo", map=corridor, presets={"cross_bodies": {"subgoal_cells": 0.7}})
-    xmorph.register_maze(name="t_field", map=corridor, presets={"cross_body": {"subgoal_cell": 0.7}})
-    with pytest.raises(ConfigError, match=r"maze 't_field' .*presets\.cross_body\.subgoal_cell is not a SAIL"):
+        xmorph.register_maze(name="t_typo", map=corridor, presets={"cross_bodies": {"ant": {"subgoal_cells": 0.7}}})
+    with pytest.raises(SpecError, match="to morphologies"):
+        xmorph.register_maze(name="t_flat", map=corridor, presets={"cross_body": {"subgoal_cells": 0.7}})
+    xmorph.register_maze(name="t_field", map=corridor, presets={"cross_body": {"ant": {"subgoal_cell": 0.7}}})
+    with pytest.raises(ConfigError, match=r"maze 't_field' .*cross_body setting 'subgoal_cell' is not a SAIL"):
         SAIL(expert="point", imitator="ant", maze="t_field")

@@ -285,7 +285,7 @@ def _load_user_dirs(args: argparse.Namespace) -> None:
 
 def _maze_settings(cfg) -> str:
     """What the maze's YAML changes in the run's preset, as the train command says it."""
-    settings = get_maze(cfg.maze).presets.get(cfg.preset, {}) if getattr(cfg, "maze", None) else {}
+    settings = get_maze(cfg.maze).preset_settings(cfg.preset, cfg.imitator) if getattr(cfg, "maze", None) else {}
     return f"; the maze sets {', '.join(f'{k}={v}' for k, v in settings.items())}" if settings else ""
 
 

@@ -41,9 +41,10 @@ class Maze:
     """Time limit per morphology name, with a ``default`` for bodies not listed."""
     cell_size: Mapping[str, float] = field(default_factory=dict)
     """Per-morphology override of the body's own `maze_cell_size`."""
-    presets: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
-    """Per preset (``cross_body``, ...), the settings this maze changes: applied over the preset's own values
-    and under the user's (a maze with long corridors may want subgoals further ahead)."""
+    presets: Mapping[str, Mapping[str, Mapping[str, Any]]] = field(default_factory=dict)
+    """Per preset (``cross_body``, ...) and per imitating morphology (with an optional ``default``), the settings
+    this maze changes: applied over the preset's own values and under the user's (a slow body in a maze with long
+    corridors may want subgoals further ahead)."""
     source: str = "<python>"
 
     # ---- grid ---------------------------------------------------------------------------------------------
@@ -113,6 +114,11 @@ class Maze:
         """The side of this maze's cells, in metres, for a `Morphology`: the maze's override, else the body's own."""
         return float(self.cell_size.get(morphology.name, morphology.maze_cell_size))
 
+    def preset_settings(self, preset: str, morphology: str) -> dict[str, Any]:
+        """What this maze changes in `preset` for an imitating `morphology` (its own entry, else ``default``)."""
+        bodies = self.presets.get(preset, {})
+        return dict(bodies.get(morphology, bodies.get("default", {})))
+
     def summary(self) -> dict[str, Any]:
         return {
             "name": self.name,
@@ -124,7 +130,8 @@ class Maze:
             "goal_cells": [list(c) for c in self.goal_cells],
             "max_episode_steps": dict(self.max_episode_steps),
             "cell_size": dict(self.cell_size),
-            "presets": {name: dict(values) for name, values in self.presets.items()},
+            "presets": {name: {body: dict(values) for body, values in bodies.items()}
+                        for name, bodies in self.presets.items()},
             "map": "\n".join("".join({1: "#", 0: ".", "r": "S", "g": "G", "c": "*"}[x] for x in row)
                              for row in self.map),
         }
@@ -201,10 +208,11 @@ def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
                                                   for v in cell_size.values()):
         raise SpecError(source, "cell_size", "must map morphology names to positive sizes in metres")
     presets = data.get("presets", {}) or {}
-    if not isinstance(presets, dict) or not all(isinstance(k, str) and isinstance(v, dict)
-                                                for k, v in presets.items()):
-        raise SpecError(source, "presets", "must map preset names to mappings of settings, e.g. "
-                                           "{cross_body: {subgoal_cells: 0.8}}")
+    if not isinstance(presets, dict) or not all(isinstance(bodies, dict) and all(isinstance(v, dict)
+                                                                                 for v in bodies.values())
+                                                for bodies in presets.values()):
+        raise SpecError(source, "presets", "must map preset names to morphologies (or default) to settings, e.g. "
+                                           "{cross_body: {ant: {subgoal_cells: 0.8}}}")
     unknown = sorted(set(presets) - set(list_presets()))
     if unknown:
         raise SpecError(source, "presets", f"unknown preset {unknown[0]!r}; known: {', '.join(list_presets())}")

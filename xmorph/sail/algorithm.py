@@ -197,14 +197,15 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
                                    policy=policy)
 
 
-def maze_preset_settings(maze: str | Maze, preset: str) -> dict[str, Any]:
-    """The settings a maze's YAML changes in `preset` (`Maze.presets`), checked against SAILConfig's fields."""
+def maze_preset_settings(maze: str | Maze, preset: str, imitator: str) -> dict[str, Any]:
+    """The settings a maze's YAML changes in `preset` for `imitator` (`Maze.preset_settings`), checked against
+    SAILConfig's fields."""
     spec = get_maze(maze)
-    settings = dict(spec.presets.get(preset, {}))
+    settings = spec.preset_settings(preset, imitator)
     fields = {f.name for f in dataclasses.fields(SAILConfig)}
     for key in settings:
         if key not in fields:
-            raise ConfigError(f"maze {spec.name!r} ({spec.source}): presets.{preset}.{key} is not a SAIL setting")
+            raise ConfigError(f"maze {spec.name!r} ({spec.source}): a {preset} setting {key!r} is not a SAIL setting")
     return settings
 
 
@@ -244,7 +245,7 @@ class SAIL(OnPolicyAlgorithm):
             name = preset_for(values.get("expert", "point"), values.get("imitator", "point"), maze)
         preset = load_preset(name)
         if maze:  # what the maze changes in the preset, under the user's own values
-            preset = merge(preset, maze_preset_settings(maze, name))
+            preset = merge(preset, maze_preset_settings(maze, name, values.get("imitator", "point")))
         return SAILConfig.from_dict(merge(preset, {**values, "preset": name})).resolved()
 
     def run_name_parts(self) -> list[str]:
