@@ -289,7 +289,7 @@ def variants() -> tuple[str, dict]:
 
 # ---- a robot of another kind ------------------------------------------------------------------------------------
 ROVER_SOURCES = ["rover_mazes", "rover_large_maze"]
-"""`xmorph suite benchmarks/experiments/rover.yaml` summaries (the U and medium mazes; the large one)."""
+"""`xmorph suite benchmarks/experiments/rover.yaml` summaries; a later one replaces an earlier one's mazes."""
 
 
 def rover() -> tuple[str, dict]:
@@ -302,12 +302,14 @@ def rover() -> tuple[str, dict]:
              f"{100 * walk['cells_per_step']:.2f} cells per 100 steps, falling in {walk['fall_rate']:.0%} of "
              f"{walk['walks']} walks.", ""]
     data: dict[str, Any] = {"controller": made}
-    summaries = [_load(name) for name in ROVER_SOURCES if (RESULTS / f"{name}.json").is_file()]
-    if summaries:
-        markdown, table = cells_table([cell for summary in summaries for cell in summary["cells"]])
+    by_maze = _latest_cells(ROVER_SOURCES, "maze")
+    if by_maze:
+        markdown, table = cells_table([cell for _, cells in by_maze.values() for cell in cells])
         lines.append(markdown.rstrip("\n"))
         lines.append("")
-        lines += [f"From `{summary['command']}` at {summary['commit'][:7]}.  " for summary in summaries]
+        for name in dict.fromkeys(source for source, _ in by_maze.values()):
+            summary = _load(name)
+            lines.append(f"From `{summary['command']}` at {summary['commit'][:7]}.  ")
         data.update(table)
     else:
         lines.append("Point -> rover: not measured yet.")
