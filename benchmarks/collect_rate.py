@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import copy
 import json
 import os
 import statistics
@@ -26,8 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.common import ROOT, checkout, record_start, write_result
-
+from benchmarks.common import ROOT, checkout, physics_rate, record_start, write_result
 
 
 def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
@@ -80,33 +78,6 @@ def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str
     for n in sorted({1, *envs}):
         out[f"physics_steps_per_second_{n}_threads"] = physics_rate(env, steps, n, rng)
     return out
-
-
-def physics_rate(env, steps: int, threads: int, rng) -> float:
-    """Steps/s of the body's physics alone (`mj_step` over the env's frame skip, which releases the GIL) in
-    `threads` threads at once, each on its own copy of the env's state under random controls: the most that
-    collecting in that many envs could reach on this machine, with no Python at all between the steps."""
-    import threading
-
-    import mujoco
-
-    maze = env.unwrapped
-    model, frame_skip = maze.model, maze.body_env.frame_skip
-    controls = rng.uniform(-1.0, 1.0, (steps // threads, model.nu))
-    datas = [copy.copy(maze.data) for _ in range(threads)]
-
-    def run(data) -> None:
-        for u in controls:
-            data.ctrl[:] = u
-            mujoco.mj_step(model, data, nstep=frame_skip)
-
-    workers = [threading.Thread(target=run, args=(d,)) for d in datas]
-    start = time.perf_counter()
-    for w in workers:
-        w.start()
-    for w in workers:
-        w.join()
-    return len(controls) * threads / (time.perf_counter() - start)
 
 
 def _child_round(tree: Path, steps: int, envs: tuple[int, ...] = (1,)) -> dict[str, float]:

@@ -55,6 +55,49 @@ def env_step_rate(body: str, maze: str, steps: int = 2048, action_scale: float =
     return steps / (time.perf_counter() - start)
 
 
+def physics_rate(env, steps: int, threads: int, rng) -> float:
+    """Steps/s of the body's physics alone (`mj_step` over the env's frame skip, which releases the GIL) in
+    `threads` threads at once, each on its own copy of the env's state under random controls: the most that
+    collecting in that many envs could reach on this machine, with no Python at all between the steps."""
+    import copy
+    import threading
+
+    import mujoco
+
+    maze = env.unwrapped
+    model, frame_skip = maze.model, maze.body_env.frame_skip
+    controls = rng.uniform(-1.0, 1.0, (steps // threads, model.nu))
+    datas = [copy.copy(maze.data) for _ in range(threads)]
+
+    def run(data) -> None:
+        for u in controls:
+            data.ctrl[:] = u
+            mujoco.mj_step(model, data, nstep=frame_skip)
+
+    workers = [threading.Thread(target=run, args=(d,)) for d in datas]
+    start = time.perf_counter()
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    return len(controls) * threads / (time.perf_counter() - start)
+
+
+def physics_ceiling(body: str, maze: str, threads: int, steps: int = 8192, rounds: int = 3) -> dict[str, Any]:
+    """The best of `rounds` measurements of `physics_rate` for `body` in `maze`: the rate that no collection in
+    `threads` envs can pass here, so that a phase's floor is its env steps over it."""
+    import numpy as np
+
+    import xmorph
+
+    env = xmorph.make_maze_env(body, maze)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    rates = [physics_rate(env, steps, threads, rng) for _ in range(rounds)]
+    env.close()
+    return {"threads": threads, "steps": steps, "rounds_steps_per_second": rates, "steps_per_second": max(rates)}
+
+
 def _script(path: str) -> list[str]:
     """How to run the script again: ``-m benchmarks.name`` for a benchmark (its imports need the package)."""
     relative = _relative(path)

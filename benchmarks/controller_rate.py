@@ -5,8 +5,10 @@
 Runs `xmorph controller train --morphology BODY --steps STEPS` (the open arena, from scratch, seed 0) into
 runs/controller-rate[-REV]/ (removed first), on REV's code (a temporary git worktree) and then on this checkout's
 with the `--set` fields, in one invocation, so that both see the same machine; reports each run's env steps per
-second of training and its phases (collection, PPO) from its last checkpoint, and their ratios. Writes
-benchmarks/results/controller_rate.json.
+second of training and its phases (collection, PPO) from its last checkpoint, and their ratios. Then the body's
+physics alone in as many threads as the run's envs (`physics_ceiling`): this checkout's training with its
+collection at that rate, PPO as it ran, is the most this machine allows, and its ratio to REV's the most that a
+faster collection alone could bring. Writes benchmarks/results/NAME.json (controller_rate.json).
 """
 
 from __future__ import annotations
@@ -19,8 +21,9 @@ import sys
 from pathlib import Path
 
 import torch
+import yaml
 
-from benchmarks.common import ROOT, checkout, record_start, write_result
+from benchmarks.common import ROOT, checkout, physics_ceiling, record_start, write_result
 
 RUN = Path("runs") / "controller-rate"
 
@@ -35,8 +38,10 @@ def train(run: Path, morphology: str, steps: int, settings: list[str], tree: Pat
     last = torch.load(run / "checkpoints" / "latest.pt", weights_only=False)
     timings = {k: v for k, v in last["timings"].items() if not k.startswith("pretrain")}
     seconds = sum(v for k, v in timings.items() if k != "collect_in_env")
+    config = yaml.safe_load((run / "config.yaml").read_text())
     return {"run_dir": str(run), "settings": settings, "env_steps": last["env_steps"], "seconds_per_phase": timings,
-            "train_seconds": seconds, "env_steps_per_second": last["env_steps"] / seconds}
+            "train_seconds": seconds, "env_steps_per_second": last["env_steps"] / seconds,
+            "maze": config["maze"], "num_envs": config["num_envs"]}
 
 
 def main() -> None:
@@ -46,6 +51,7 @@ def main() -> None:
     parser.add_argument("--morphology", default="ant")
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                         help="a ControllerConfig field for this checkout's run")
+    parser.add_argument("--name", default="controller_rate", help="the result file's name")
     args = parser.parse_args()
     record_start()
     result: dict = {"morphology": args.morphology, "steps": args.steps}
@@ -62,7 +68,17 @@ def main() -> None:
                              **{k: before["seconds_per_phase"][k] / after["seconds_per_phase"][k]
                                 for k in ("collect", "ppo")}}
         line += f"; {args.against}: {before['env_steps_per_second']:.0f}; speedup {result['speedup']}"
-    path = write_result("controller_rate", result)
+    run = result["run"]
+    ceiling = physics_ceiling(args.morphology, run["maze"], run["num_envs"])
+    floor = run["seconds_per_phase"]["ppo"] + run["env_steps"] / ceiling["steps_per_second"]
+    result["physics_ceiling"] = {**ceiling, "train_seconds": floor,
+                                 "env_steps_per_second": run["env_steps"] / floor}
+    line += (f"\nwith collection at the physics ceiling ({ceiling['steps_per_second']:.0f} steps/s in "
+             f"{run['num_envs']} threads): {floor:.1f} s, {run['env_steps'] / floor:.0f} env steps/s")
+    if args.against:
+        result["physics_ceiling"]["speedup"] = result["against_run"]["train_seconds"] / floor
+        line += f", {result['physics_ceiling']['speedup']:.2f}x {args.against}"
+    path = write_result(args.name, result)
     print(f"{line}\nwrote {path}")
 
 
