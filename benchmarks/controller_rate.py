@@ -41,7 +41,7 @@ def train(run: Path, morphology: str, steps: int, settings: list[str], tree: Pat
     config = yaml.safe_load((run / "config.yaml").read_text())
     return {"run_dir": str(run), "settings": settings, "env_steps": last["env_steps"], "seconds_per_phase": timings,
             "train_seconds": seconds, "env_steps_per_second": last["env_steps"] / seconds,
-            "maze": config["maze"], "num_envs": config["num_envs"]}
+            "maze": config["maze"], "num_envs": config.get("num_envs", 1)}  # one env before num_envs
 
 
 def main() -> None:
