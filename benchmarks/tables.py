@@ -681,6 +681,10 @@ def _speed_line() -> str:
     if before:
         shown += (f" (at {run['against']}: {before['train_wall_seconds']:.0f} s, "
                   f"{before['evaluation']['successes']}/100; {run['speedup']['train']:.1f}x)")
+    if (RESULTS / "antmaze_default_train_physics_ceiling.json").is_file():
+        floor = _load("antmaze_default_train_physics_ceiling")
+        shown += (f"; {floor['train_wall_seconds']:.0f} s in another invocation, "
+                  f"{floor['physics_ceiling']['train_seconds']:.0f} s with its collection at the physics' own rate")
     if (RESULTS / "collect_rate_physics_ceiling.json").is_file():
         ceiling = _load("collect_rate_physics_ceiling")["median"]
         physics = ceiling["physics_steps_per_second_2_threads"] / ceiling["bare_steps_per_second"]
@@ -690,6 +694,8 @@ def _speed_line() -> str:
         controller = _load("controller_rate")
         shown += (f"; the ant's controller trains at {controller['speedup']['env_steps_per_second']:.2f}x the env "
                   f"steps/s of {controller['against']}")
+        if "physics_ceiling" in controller:
+            shown += f" ({controller['physics_ceiling']['speedup']:.2f}x with its collection at the physics' rate)"
     return (f"| the default main job (point -> ant, U-maze), training time on 2 CPU cores; collection and the "
             f"controller's training, speed-ups | {shown} | {details} |")
 
