@@ -255,8 +255,9 @@ def test_a_bc_cell_is_the_same_whatever_torch_drew_before(tmp_path, random_flat_
         torch.testing.assert_close(value, weights[1][name], msg=name)
 
 
-def test_a_failing_cell_does_not_stop_the_others(tmp_path, random_flat_dataset):
-    """One cell raises; the other still runs to its result, and the suite then says which cell failed."""
+def test_a_failing_cell_does_not_stop_the_others(tmp_path, random_flat_dataset, capsys):
+    """One cell raises; the other still runs to its result, and the suite then says which cell failed. While no
+    cell has ended, a line every `heartbeat` seconds says so."""
     from xmorph.suite import Cell, run_cells
 
     config = {"expert": "swimmer", "imitator": "light_swimmer", "maze": None,
@@ -265,8 +266,9 @@ def test_a_failing_cell_does_not_stop_the_others(tmp_path, random_flat_dataset):
     from xmorph.errors import XmorphError
 
     with pytest.raises(XmorphError, match=r"1 of 2 cells failed \(broken\).*unknown method"):
-        run_cells(cells, tmp_path / "cells", num_cpus=1)
+        run_cells(cells, tmp_path / "cells", num_cpus=1, heartbeat=0.1)
     assert (tmp_path / "cells" / "fine" / "result.json").is_file()
+    assert "[0/2 cells, 0:00:00 elapsed] " in capsys.readouterr().out  # Ray takes longer to start a worker
 
 
 def _tiny_sail_cell(demos, iterations: int, **changes):
@@ -433,6 +435,28 @@ def test_suite_progress_counts_cells_with_an_eta():
 
     assert _progress(3, 12, 250.0) == "[3/12 cells, 0:04:10 elapsed, ETA 0:12:30]"
     assert _progress(12, 12, 3725.0) == "[12/12 cells, 1:02:05 elapsed]"
+    assert _progress(0, 12, 30.0) == "[0/12 cells, 0:00:30 elapsed]"  # no ETA before a cell has ended
+
+
+def test_the_suite_says_where_its_running_cells_stand(tmp_path):
+    from xmorph.suite import Cell, running_status
+
+    def run(name: str, iterations: int, steps: list[int]) -> None:
+        folder = tmp_path / name
+        folder.mkdir()
+        (folder / "config.yaml").write_text(yaml.safe_dump({"iterations": iterations}))
+        (folder / "metrics.jsonl").write_text("".join(json.dumps({"step": k}) + "\n" for k in steps))
+
+    cells = [Cell(name=f"heavy_ant-umaze-sail-s{k}", method="sail", config={"imitator": "heavy_ant", "seed": k})
+             for k in range(3)]
+    assert running_status(cells, tmp_path) == ""  # all queued
+    run(cells[0].name, 100, [0, 1, 2, 40])
+    run(cells[1].name, 100, [])  # started: its controller is adapted first
+    run("controller-heavy_ant-s1", 244, [1, 2, 88])
+    assert running_status(cells, tmp_path) == ("running: heavy_ant-umaze-sail-s0 iteration 40/100; "
+                                               "heavy_ant-umaze-sail-s1 controller-heavy_ant-s1 iteration 88/244")
+    run(cells[2].name, 100, [])
+    assert running_status(cells[2:], tmp_path) == "running: heavy_ant-umaze-sail-s2 pre-training"
 
 
 def test_an_experiment_runs_on_a_ray_cluster_of_a_head_and_a_worker(tmp_path):

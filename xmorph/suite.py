@@ -212,9 +212,10 @@ def _refuse_bodies_workers_cannot_see(cells: list[Cell]) -> None:
                                   "$XMORPH_MORPHOLOGY_PATH)")
 
 
-def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
-              num_cpus: int | None = None) -> list[dict[str, Any]]:
-    """Every cell as a Ray task (one CPU each) on a local Ray instance or the cluster at `address`."""
+def run_cells(cells: list[Cell], root: str | Path, address: str | None = None, num_cpus: int | None = None,
+              heartbeat: float = 120.0) -> list[dict[str, Any]]:
+    """Every cell as a Ray task (one CPU each) on a local Ray instance or the cluster at `address`; a line as
+    each cell ends, and every `heartbeat` seconds in between, where the running cells are (`running_status`)."""
     import ray
 
     _refuse_bodies_workers_cannot_see(cells)
@@ -241,7 +242,12 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
         began = time.monotonic()
         print(f"{len(cells)} cells on {int(ray.cluster_resources().get('CPU', 0))} CPUs", flush=True)
         while pending:  # as cells finish, so that one failing cell does not stop the others
-            ready, pending = ray.wait(pending, num_returns=1)
+            ready, pending = ray.wait(pending, num_returns=1, timeout=heartbeat)
+            if not ready:
+                running = running_status([futures[f] for f in pending], root)
+                print(f"{_progress(len(results) + len(failed), len(cells), time.monotonic() - began)} "
+                      f"{running or 'waiting for the first cell to start'}", flush=True)
+                continue
             cell = futures[ready[0]]
             try:
                 results[cell.name] = ray.get(ready[0])
@@ -261,10 +267,36 @@ def run_cells(cells: list[Cell], root: str | Path, address: str | None = None,
             ray.shutdown()
 
 
+def running_status(cells: list[Cell], root: str | Path) -> str:
+    """Where the started ones of `cells` stand, from their run folders under `root`: ``heavy_ant-umaze-sail-s0
+    iteration 40/100``, or the controller it trains first (``controller-heavy_ant-s0 iteration 88/244``)."""
+    shown = []
+    for cell in cells:
+        run_dir = Path(root) / cell.name
+        if not (run_dir / "config.yaml").is_file():
+            continue  # queued
+        where = _iteration(run_dir)
+        controller = Path(root) / f"controller-{cell.config.get('imitator')}-s{cell.config.get('seed', 0)}"
+        if where is None and (controller / "config.yaml").is_file():
+            where = f"{controller.name} {_iteration(controller) or 'starting'}"
+        shown.append(f"{cell.name} {where or 'pre-training'}")
+    return "running: " + "; ".join(shown) if shown else ""
+
+
+def _iteration(run_dir: Path) -> str | None:
+    """``iteration 40/100`` from a run folder's last metrics line and its config; None before the first."""
+    metrics = run_dir / "metrics.jsonl"
+    lines = metrics.read_text().splitlines() if metrics.is_file() else []
+    if not lines:
+        return None
+    total = yaml.safe_load((run_dir / "config.yaml").read_text()).get("iterations")
+    return f"iteration {json.loads(lines[-1]).get('step', 0)}{f'/{total}' if total else ''}"
+
+
 def _progress(done: int, total: int, elapsed: float) -> str:
     """``[3/12 cells, 0:04:10 elapsed, ETA 0:12:30]``: the ETA assumes the cells left take as long as those done."""
     clock = lambda seconds: str(datetime.timedelta(seconds=int(seconds)))  # noqa: E731
-    eta = f", ETA {clock(elapsed / done * (total - done))}" if done < total else ""
+    eta = f", ETA {clock(elapsed / done * (total - done))}" if 0 < done < total else ""
     return f"[{done}/{total} cells, {clock(elapsed)} elapsed{eta}]"
 
 
