@@ -75,10 +75,8 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     assert SAIL(expert="point", imitator="rover", maze="t_long").config.subgoal_cells == 0.6  # the default
     assert SAIL(expert="point", imitator="ant", maze="t_long", subgoal_cells=0.5).config.subgoal_cells == 0.5
     assert SAIL(expert="point", imitator="point", maze="t_long").config.subgoal_cells is None  # another preset
-    # the large maze's entry is the ant's and its variants': another body keeps the preset's subgoals
+    # the large maze's entry is the ant's alone: another body keeps the preset's subgoals
     assert get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"] > umaze.subgoal_cells
-    assert SAIL(expert="point", imitator="heavy_ant", maze="large").config.subgoal_cells == \
-        get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"]
     assert SAIL(expert="point", imitator="rover", maze="large").config.subgoal_cells == umaze.subgoal_cells
 
     with pytest.raises(SpecError, match="unknown preset 'cross_bodies'"):
@@ -88,22 +86,3 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     xmorph.register_maze(name="t_field", map=corridor, presets={"cross_body": {"ant": {"subgoal_cell": 0.7}}})
     with pytest.raises(ConfigError, match=r"maze 't_field' .*cross_body setting 'subgoal_cell' is not a SAIL"):
         SAIL(expert="point", imitator="ant", maze="t_field")
-
-
-def test_a_variant_takes_its_bases_entries_in_a_mazes_per_body_settings():
-    from xmorph.morphology import lineage
-
-    xmorph.register_morphology(name="t_long_heavy_ant", base="heavy_ant", modify={"length": 1.2})
-    assert lineage("t_long_heavy_ant") == ["t_long_heavy_ant", "heavy_ant", "ant"]
-    assert lineage("t_unregistered") == ["t_unregistered"]
-    corridor = [[1, 1, 1, 1, 1], [1, "r", 0, "g", 1], [1, 1, 1, 1, 1]]
-    xmorph.register_maze(name="t_limits", map=corridor, cell_size={"ant": 2.0},
-                         max_episode_steps={"ant": 500, "heavy_ant": 600, "default": 300},
-                         presets={"cross_body": {"ant": {"subgoal_cells": 0.7}}})
-    maze = get_maze("t_limits")
-    assert [maze.time_limit(b) for b in ("ant", "heavy_ant", "t_long_heavy_ant", "rover")] == [500, 600, 600, 300]
-    assert maze.cell_size_for(xmorph.get_morphology("t_long_heavy_ant")) == 2.0
-    assert maze.cell_size_for(xmorph.get_morphology("rover")) == xmorph.get_morphology("rover").maze_cell_size
-    assert maze.preset_settings("cross_body", "t_long_heavy_ant") == {"subgoal_cells": 0.7}
-    assert maze.preset_settings("cross_body", "rover") == {}
-    assert xmorph.make_maze_env("t_long_heavy_ant", "t_limits").spec.max_episode_steps == 600

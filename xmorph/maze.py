@@ -23,7 +23,6 @@ import numpy as np
 from xmorph.assets import MAZES_DIR
 from xmorph.config import list_presets
 from xmorph.errors import SpecError
-from xmorph.morphology import lineage
 from xmorph.registry import SpecRegistry, read_yaml
 
 PATH_ENV_VAR = "XMORPH_MAZE_PATH"
@@ -107,19 +106,18 @@ class Maze:
                     queue.append(nxt)
         return []
 
-    # ---- per-morphology settings: a body's own entry, else its nearest base's (`lineage`), else the default ----
+    # ---- per-morphology settings --------------------------------------------------------------------------
     def time_limit(self, morphology: str) -> int:
-        return int(_entry(self.max_episode_steps, morphology, self.max_episode_steps["default"]))
+        return int(self.max_episode_steps.get(morphology, self.max_episode_steps["default"]))
 
     def cell_size_for(self, morphology) -> float:
         """The side of this maze's cells, in metres, for a `Morphology`: the maze's override, else the body's own."""
-        return float(_entry(self.cell_size, morphology.name, morphology.maze_cell_size))
+        return float(self.cell_size.get(morphology.name, morphology.maze_cell_size))
 
     def preset_settings(self, preset: str, morphology: str) -> dict[str, Any]:
-        """What this maze changes in `preset` for an imitating `morphology`: a variant of the ant takes the ant's
-        entry, since it walks with an adaptation of the ant's controller."""
+        """What this maze changes in `preset` for an imitating `morphology` (its own entry, else ``default``)."""
         bodies = self.presets.get(preset, {})
-        return dict(_entry(bodies, morphology, bodies.get("default", {})))
+        return dict(bodies.get(morphology, bodies.get("default", {})))
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -175,11 +173,6 @@ def list_mazes() -> list[str]:
 def load_maze_dir(directory: str | os.PathLike) -> list[Maze]:
     directory = REGISTRY.mark_loaded(directory)
     return [register_maze(p) for p in sorted(directory.glob("*.yaml")) + sorted(directory.glob("*.yml"))]
-
-
-def _entry(table: Mapping[str, Any], morphology: str, default: Any) -> Any:
-    """A per-body table's value for `morphology`: its own, else that of the nearest body it is built on."""
-    return next((table[name] for name in lineage(morphology) if name in table), default)
 
 
 def maze_from_dict(data: dict[str, Any], source: str) -> Maze:

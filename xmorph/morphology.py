@@ -228,20 +228,6 @@ def get_morphology(name: str | Morphology) -> Morphology:
     return name if isinstance(name, Morphology) else REGISTRY.get(name)
 
 
-def lineage(name: str) -> list[str]:
-    """`name` and the bodies it is built on, nearest first (``heavy_ant``: ``["heavy_ant", "ant"]``): whose
-    entries a maze's per-body settings give it, in that order. A name that is not registered is its own."""
-    names = [name]
-    while True:
-        try:
-            base = REGISTRY.get(names[-1]).base
-        except UnknownNameError:
-            return names
-        if base is None or base in names:
-            return names
-        names.append(base)
-
-
 def list_morphologies() -> list[str]:
     """The names of every registered morphology, sorted."""
     return REGISTRY.names()
