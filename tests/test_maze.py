@@ -75,9 +75,10 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     assert SAIL(expert="point", imitator="rover", maze="t_long").config.subgoal_cells == 0.6  # the default
     assert SAIL(expert="point", imitator="ant", maze="t_long", subgoal_cells=0.5).config.subgoal_cells == 0.5
     assert SAIL(expert="point", imitator="point", maze="t_long").config.subgoal_cells is None  # another preset
-    # the large maze's entry is the ant's alone: another body keeps the preset's subgoals
+    # the large maze's entry is the ant's alone: another body, a variant of the ant too, keeps the preset's subgoals
     assert get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"] > umaze.subgoal_cells
     assert SAIL(expert="point", imitator="rover", maze="large").config.subgoal_cells == umaze.subgoal_cells
+    assert SAIL(expert="point", imitator="heavy_ant", maze="large").config.subgoal_cells == umaze.subgoal_cells
 
     with pytest.raises(SpecError, match="unknown preset 'cross_bodies'"):
         xmorph.register_maze(name="t_typo", map=corridor, presets={"cross_bodies": {"ant": {"subgoal_cells": 0.7}}})
