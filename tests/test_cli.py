@@ -1,4 +1,5 @@
 import json
+import os
 import subprocess
 import sys
 
@@ -96,6 +97,16 @@ def test_main_command_runs_as_a_user_runs_it():
     proc = subprocess.run([sys.executable, "-m", "xmorph.cli", "train", "--help"], capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0 and "--imitator" in proc.stdout
+
+
+def test_a_listing_into_a_closed_pipe_stops_quietly():
+    """`xmorph morphologies list | head -1`: the reader has gone before the listing ends; no traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader has gone: every write fails
+    proc = subprocess.run([sys.executable, "-m", "xmorph.cli", "morphologies", "list"], stdout=write_end,
+                          stderr=subprocess.PIPE, text=True, timeout=120)
+    os.close(write_end)
+    assert proc.returncode == 141 and "Traceback" not in proc.stderr, proc.stderr
 
 
 def test_demos_then_evaluate(cli, tmp_path, monkeypatch):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -271,6 +272,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("xmorph: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (`xmorph morphologies list | head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that the exit's flush does not raise
+        return 141
 
 
 def _load_user_dirs(args: argparse.Namespace) -> None:
