@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,36 @@ def test_an_unknown_field_is_refused_with_a_did_you_mean():
 def test_a_wrong_type_names_the_field_and_the_type_expected(values, message):
     with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
         SAILConfig.from_dict(values)
+
+
+@pytest.mark.parametrize("values, message", [
+    ({"subgoal_cells": -1.0}, "subgoal_cells must be > 0, got -1.0"),
+    ({"demo_noise": float("nan")}, "demo_noise must be >= 0, got nan"),
+    ({"critic_hidden": [64, 0]}, "critic_hidden: each item must be >= 1, got [64, 0]"),
+    ({"ppo": {"gamma": 1.5}}, "ppo.gamma must be in (0, 1], got 1.5"),
+    ({"ppo": {"average_decay": 1.0}}, "ppo.average_decay must be in [0, 1), got 1.0"),
+    ({"num_envs": 0}, "num_envs must be >= 1, got 0"),
+])
+def test_a_value_out_of_its_fields_range_is_refused_naming_the_range(values, message):
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        SAILConfig.from_dict(values)
+
+
+def test_every_configs_defaults_and_none_lie_in_their_fields_ranges():
+    from xmorph.baselines.adversarial import AdversarialConfig
+    from xmorph.baselines.bc import BCConfig
+    from xmorph.baselines.dense_ppo import DensePPOConfig
+    from xmorph.controller import ControllerConfig
+
+    for config in (SAILConfig, AdversarialConfig, BCConfig, DensePPOConfig, ControllerConfig, PPOConfig):
+        config()  # the defaults pass
+    assert SAILConfig(subgoal_cells=None, reward_scale=None).subgoal_cells is None  # None is "not set"
+    with pytest.raises(ConfigError, match=r"subgoal_min \(2.0\) must not exceed subgoal_max \(1.0\)"):
+        ControllerConfig(subgoal_min=2.0)
+    with pytest.raises(ConfigError, match="disc_lr must be > 0"):
+        AdversarialConfig(disc_lr=0.0)
+    with pytest.raises(ConfigError, match="updates must be >= 1"):
+        BCConfig(updates=0)
 
 
 def test_values_are_converted_as_the_field_wants_them():

@@ -18,7 +18,7 @@ import re
 import types
 import typing
 from collections.abc import Iterable, Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import yaml
 
@@ -34,8 +34,23 @@ class ConfigError(XmorphError):
 class Config:
     """`to_dict` / `from_dict` / `replace` for the run config dataclasses."""
 
+    bounds: ClassVar[Mapping[str, str]] = {}
+    """The allowed range of each of the class's own numeric fields ('>= 0', '> 0', '>= 1', or an interval such
+    as '(0, 1]'), checked on every config built; a list field's every item is checked, None always passes.
+    Subclasses list their own fields (an unannotated class attribute, so not a dataclass field)."""
+
     def __post_init__(self):
-        """Checks of a config's values; each config calls its bases' (a chain through `super()`)."""
+        """Checks of a config's values; each config calls its bases' (a chain through `super()`), which ends
+        here with every class's `bounds`."""
+        for cls in type(self).__mro__:
+            for name, bound in vars(cls).get("bounds", {}).items():
+                value = getattr(self, name)
+                several = isinstance(value, (list, tuple))
+                for item in value if several else [value]:
+                    if item is not None and not within(item, bound):
+                        shown = bound if bound[0] in "<>" else f"in {bound}"
+                        raise ConfigError(f"{name}{': each item' if several else ''} must be {shown}, got "
+                                          f"{_plain(value)}")
 
     def to_dict(self) -> dict[str, Any]:
         """The config as plain YAML-friendly data (tuples become lists, nested configs mappings)."""
@@ -50,6 +65,19 @@ class Config:
     def replace(self, **overrides: Any):
         """A copy with `overrides` (checked as `from_dict` checks them); nested mappings update nested configs."""
         return type(self).from_dict(merge(self.to_dict(), overrides))
+
+
+def within(value: float, bound: str) -> bool:
+    """Whether `value` lies in `bound`: '>= x', '> x', '<= x', '< x', or an interval '[a, b]', '(a, b]', ...
+    NaN lies in none."""
+    interval = re.fullmatch(r"([\[(])\s*(\S+?)\s*,\s*(\S+?)\s*([\])])", bound)
+    if interval:
+        low, high = float(interval[2]), float(interval[3])
+        above = value > low if interval[1] == "(" else value >= low
+        return above and (value < high if interval[4] == ")" else value <= high)
+    op, limit = bound.split()
+    return {">=": value >= float(limit), ">": value > float(limit), "<=": value <= float(limit),
+            "<": value < float(limit)}[op]
 
 
 def merge(base: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
@@ -136,6 +164,10 @@ def _build(cls: type, data: Mapping[str, Any], strict: bool, where: str):
         kwargs[name] = _check(hints[name], value, fields[name], strict, where + name)
     try:
         return cls(**kwargs)
+    except ConfigError as exc:  # a nested config's check names its field as the user wrote it: ppo.lr
+        if where:
+            raise ConfigError(f"{where}{exc}") from None
+        raise
     except XmorphError:
         raise
     except (TypeError, ValueError) as exc:

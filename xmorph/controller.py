@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from xmorph.config import ConfigError
 from xmorph.errors import XmorphError
 from xmorph.goals import relative_goal_obs
 from xmorph.morphology import get_morphology
@@ -267,6 +268,16 @@ class ControllerConfig(OnPolicyConfig):
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
     eval_every: int = 20
     eval_episodes: int = 30
+
+    bounds = {"subgoal_min": "> 0", "subgoal_max": "> 0", "reach_radius": "> 0", "ctrl_cost": ">= 0",
+              "flip_penalty": ">= 0", "ahead_min": "> 0", "ahead_max": "> 0", "segment_min": "> 0",
+              "segment_max": "> 0", "turn_max": "[0, 180]", "path_cells": "> 0", "action_gain": "> 0"}
+
+    def __post_init__(self):
+        super().__post_init__()
+        for low, high in (("subgoal_min", "subgoal_max"), ("ahead_min", "ahead_max"), ("segment_min", "segment_max")):
+            if getattr(self, low) > getattr(self, high):
+                raise ConfigError(f"{low} ({getattr(self, low)}) must not exceed {high} ({getattr(self, high)})")
 
 
 def make_controller_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:

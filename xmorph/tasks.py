@@ -190,6 +190,8 @@ class ImitationSetup(Config):
     demo_noise: float = 0.1
     """Std of the scripted expert's Gaussian action noise."""
 
+    bounds = {"demo_noise": ">= 0"}
+
     def __post_init__(self):
         super().__post_init__()
         if self.demos is None and self.num_demos < 1:

@@ -59,6 +59,9 @@ class AdversarialConfig(OnPolicyConfig, ImitationSetup):
     value_warmup: int = 5
     ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0))
 
+    bounds = {"bc_updates": ">= 0", "disc_steps": ">= 0", "disc_batch": ">= 1", "disc_lr": "> 0",
+              "disc_hidden": ">= 1", "grad_penalty": ">= 0"}
+
 
 class AdversarialImitation(OnPolicyAlgorithm):
     """What GAIL and AIRL share: expert transitions, a discriminator trained against the policy's, its reward."""

@@ -50,13 +50,13 @@ class BCConfig(ImitationSetup):
     eval_episodes: int = 20
     """Episodes of the final evaluation."""
 
+    bounds = {"seed": ">= 0", "hidden": ">= 1", "updates": ">= 1", "batch_size": ">= 1", "lr": "> 0",
+              "vae_beta": ">= 0", "eval_episodes": ">= 1"}
+
     def __post_init__(self):
         super().__post_init__()
-        if self.updates < 1:
-            raise ConfigError(f"updates must be at least 1, got {self.updates}")
-        if self.vae_beta is not None and (self.vae_beta < 0 or len(self.hidden) < 2):
-            raise ConfigError(f"vae_beta must be >= 0 with at least two hidden widths, got {self.vae_beta} and "
-                              f"{self.hidden}")
+        if self.vae_beta is not None and len(self.hidden) < 2:
+            raise ConfigError(f"vae_beta needs at least two hidden widths, got {self.hidden}")
 
     @property
     def policy_hidden(self) -> tuple[int, ...]:

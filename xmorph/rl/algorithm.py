@@ -88,15 +88,9 @@ class OnPolicyConfig(Config):
     on an otherwise idle machine, costs much beside a busy process, and changes a run's numbers
     (docs/why-defaults.md)."""
 
-    def __post_init__(self):
-        super().__post_init__()
-        for name in ("steps_per_iteration", "num_envs", "eval_every", "eval_episodes", "checkpoint_every"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if self.iterations < 0:  # 0: pre-training only (SAIL's init)
-            raise ConfigError(f"iterations must be >= 0, got {self.iterations}")
-        if self.value_warmup < 0:
-            raise ConfigError(f"value_warmup must be >= 0, got {self.value_warmup}")
+    bounds = {"seed": ">= 0", "iterations": ">= 0", "steps_per_iteration": ">= 1", "num_envs": ">= 1",
+              "value_warmup": ">= 0", "hidden": ">= 1", "value_hidden": ">= 1", "eval_every": ">= 1",
+              "eval_episodes": ">= 1", "checkpoint_every": ">= 1", "torch_threads": ">= 0"}  # iterations 0: the init
 
 
 class Algorithm:

@@ -75,14 +75,14 @@ class PPOConfig(Config):
     """Deploy an exponential moving average of the policy's weights with this decay (`PolicyAverage`) instead
     of the last policy; 0 deploys the last policy (the paper)."""
 
+    bounds = {"lr": "> 0", "epochs": ">= 1", "minibatch_size": ">= 1", "gamma": "(0, 1]", "gae_lambda": "[0, 1]",
+              "clip": "> 0", "value_coef": ">= 0", "max_grad_norm": "> 0", "kl_coef": ">= 0", "target_kl": "> 0",
+              "average_decay": "[0, 1)"}
+
     def __post_init__(self):
         super().__post_init__()
         if self.lr_schedule not in ("constant", "linear"):
             raise ConfigError(f"lr_schedule must be 'constant' or 'linear', got {self.lr_schedule!r}")
-        if not 0.0 <= self.average_decay < 1.0:
-            raise ConfigError(f"average_decay must be in [0, 1), got {self.average_decay}")
-        if self.kl_coef < 0:
-            raise ConfigError(f"kl_coef must be >= 0, got {self.kl_coef}")
 
     def learning_rate(self, progress_remaining: float) -> float:
         """The step size when `progress_remaining` (1 at the first iteration, towards 0 at the last) is left."""

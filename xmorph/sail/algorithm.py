@@ -157,6 +157,14 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     value_warmup: int = 5
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
+    bounds = {"beta": ">= 0", "lookahead": ">= 1", "subgoal_cells": "> 0", "min_subgoal_cells": ">= 0",
+              "final_approach_cells": ">= 0", "predictor_epochs": ">= 1", "controller_steps": ">= 1",
+              "controller_adapt_steps": ">= 0", "explore_steps": ">= 0", "explore_hold": ">= 1",
+              "inverse_hidden": ">= 1", "inverse_pretrain_updates": ">= 0", "inverse_updates": ">= 0",
+              "inverse_batch": ">= 1", "inverse_capacity": ">= 1", "sigma": "> 0", "pretrain_updates": ">= 0",
+              "pretrain_lr": "> 0", "pretrain_rounds": ">= 0", "pretrain_round_steps": ">= 1", "critic_steps": ">= 0",
+              "critic_hidden": ">= 1", "gp_weight": ">= 0", "reward_scale": "> 0", "kl_coef": ">= 0"}
+
     def resolved(self) -> SAILConfig:
         """The config with every 'auto' decided from the pair, and checked."""
         space = self.state_space
@@ -177,13 +185,6 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
             raise ConfigError(f"policy must be 'mlp', 'subgoal' or 'auto', got {policy!r}")
         if policy == "subgoal" and not self.controller:
             raise ConfigError("policy 'subgoal' steers the imitator's controller: give a controller")
-        if self.kl_coef < 0:
-            raise ConfigError(f"kl_coef must be >= 0, got {self.kl_coef}")
-        if self.sigma <= 0:
-            raise ConfigError(f"sigma must be positive, got {self.sigma}")
-        for name in ("explore_steps", "pretrain_rounds"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"{name} must be >= 0, got {getattr(self, name)}")
         if self.critic_input not in ("state", "transition"):
             raise ConfigError(f"critic_input must be 'state' or 'transition', got {self.critic_input!r}")
         if self.explore not in ("random", "prior", "bc"):
