@@ -49,6 +49,7 @@ def test_register_maze_in_python_registers_env_ids():
     ([[1, 1], [1, 1]], "no free cell"),
     ([[1, 1, 1, 1, 1], [1, "r", 1, "g", 1], [1, 1, 1, 1, 1]], "no goal cell can be reached"),
     ([[1, 1, 1], [1, "c", 1], [1, 1, 1]], "start cell that differs from a goal cell"),
+    ([[1, 1, 1, 1], [1, "r", "g", 0], [1, 1, 1, 1]], "cell (1, 3) is on the map's edge and is 0"),
 ])
 def test_bad_maps_are_rejected_with_the_field(grid, problem):
     with pytest.raises(SpecError, match=re.escape(problem)) as err:

@@ -196,6 +196,11 @@ def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
         for j, sym in enumerate(row):
             if sym not in _SYMBOLS or isinstance(sym, bool):
                 raise SpecError(source, "map", f"cell ({i}, {j}) is {sym!r}; use 1 (wall), 0, r, g or c")
+    for i, row in enumerate(grid):  # gymnasium-robotics' mazes are walled in; an open edge lets a body walk off
+        for j, sym in enumerate(row):
+            if sym != 1 and (i in (0, len(grid) - 1) or j in (0, width - 1)):
+                raise SpecError(source, "map", f"cell ({i}, {j}) is on the map's edge and is {sym!r}: the edge "
+                                               f"must be walls (1), or a body can walk off the maze")
     steps = data.get("max_episode_steps", {"default": 1000})
     if isinstance(steps, int):
         steps = {"default": steps}
