@@ -191,6 +191,15 @@ def test_a_modifier_factor_must_be_finite_and_positive(factor):
         morphology_from_dict({"name": "t_bad_gear", "base": "ant", "modify": {"gear": factor}}, "<test>")
 
 
+def test_a_modifier_of_a_part_the_body_lacks_lists_the_parts_it_has():
+    from xmorph.errors import SpecError
+
+    spec = {"name": "t_bad_leg", "base": "ant", "modify": {"length": {"front_leg_x": 1.3}}}
+    with pytest.raises(SpecError, match=r"'modify.length.front_leg_x': no body named 'front_leg_x'; bodies: .*"
+                                        r"front_left_leg"):
+        xmorph.register_morphology(**spec)  # refused as it is registered, before any env is made
+
+
 def test_the_rover_drives_and_turns_in_a_maze():
     """The shipped rover (its own MJCF, wheel-speed control): equal wheel targets drive it forward along its
     heading, opposite ones turn it on the spot; it stays on its wheels."""

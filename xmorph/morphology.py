@@ -434,11 +434,15 @@ def compile_mjcf(model: mjcf.RootElement, what: str) -> mujoco.MjModel:
         raise MJCFCompileError(f"{what}: MJCF does not compile: {str(exc).strip().splitlines()[0]}") from None
 
 
+_PLURALS = {"body": "bodies"}
+
+
 def _find(model: mjcf.RootElement, tag: str, name: str, field_name: str, source: str):
     element = model.find(tag, name)
     if element is None:
         names = sorted(e.name for e in model.find_all(tag) if e.name and not e.name.startswith("//"))
-        raise SpecError(source, f"{field_name}.{name}", f"no {tag} named {name!r}; {tag}s: {', '.join(names)}")
+        plural = _PLURALS.get(tag, tag + "s")
+        raise SpecError(source, f"{field_name}.{name}", f"no {tag} named {name!r}; {plural}: {', '.join(names)}")
     return element
 
 
