@@ -56,3 +56,22 @@ def test_a_run_collecting_in_two_envs_repeats_itself(tmp_path):
         assert len(model.collect_envs) == 2 and model.env_steps == 512
         curves.append([r.get("reward_mean") for r in model.run.metrics()])
     assert curves[0] == curves[1]
+
+
+def test_blocks_shorter_than_an_episode_are_warned_of_once(tmp_path):
+    """steps_per_iteration / num_envs under the time limit cuts every episode short: a warning, once."""
+    import warnings
+
+    from xmorph.baselines.dense_ppo import PPO
+
+    limit = xmorph.make_maze_env("point", "umaze").spec.max_episode_steps
+    model = PPO(morphology="point", maze="umaze", steps_per_iteration=limit, num_envs=2, hidden=(16,))
+    model.build(tmp_path / "short")
+    with pytest.warns(UserWarning, match=f"{limit // 2} steps per env and iteration .* time limit of {limit}"):
+        model.collect_envs
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model.collect_envs  # made once, warned once
+        whole = PPO(morphology="point", maze="umaze", steps_per_iteration=2 * limit, num_envs=2, hidden=(16,))
+        whole.build(tmp_path / "whole")
+        assert len(whole.collect_envs) == 2  # blocks that hold an episode: no warning

@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import os
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,7 +67,8 @@ class OnPolicyConfig(Config):
     """Env steps collected per iteration, all used by one PPO update."""
     num_envs: int = 1
     """Envs collecting an iteration at once, each a block of steps_per_iteration / num_envs steps from a fresh
-    episode, in parallel threads (their physics overlaps); 1 is the plain loop."""
+    episode, in parallel threads (their physics overlaps); 1 is the plain loop. A block shorter than the time
+    limit cuts every episode, and is warned of."""
     value_warmup: int = 0
     """Iterations at the start in which only the value network learns."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -240,6 +242,13 @@ class OnPolicyAlgorithm(Algorithm):
         """`num_envs` envs to collect in: `self.env` and copies made by `_make_env`, once."""
         if self._collect_envs is None:
             self._collect_envs = [self.env] + [self._make_env() for _ in range(self.config.num_envs - 1)]
+            block = self.config.steps_per_iteration // self.config.num_envs
+            limit = getattr(self.env.spec, "max_episode_steps", None)
+            if limit and block < limit:  # legitimate in a smoke test, a silent loss in a real run
+                warnings.warn(f"{block} steps per env and iteration (steps_per_iteration / num_envs) is under the "
+                              f"episode's time limit of {limit}: every episode is cut at {block} steps, so "
+                              f"what happens later in one (a goal reached late) is never collected; use fewer "
+                              f"envs or more steps per iteration", stacklevel=2)
         return self._collect_envs
 
     def _make_env(self):
