@@ -154,6 +154,17 @@ def test_a_bad_training_field_is_one_line_exit_2_and_leaves_no_run_folder(cli, t
     assert not (tmp_path / "runs").exists()
 
 
+def test_data_refused_at_start_up_is_one_line_exit_2_and_leaves_no_run_folder(cli, tmp_path):
+    """A dataset of another maze is found out only once the run has its folder: the folder goes again."""
+    code, _, err = cli("demos", "--expert", "point", "--maze", "medium", "-n", "1", "--out", str(tmp_path / "d"))
+    assert code == 0, err
+    dataset = next(p.parent for p in (tmp_path / "d").rglob("data") if p.is_dir())
+    code, _, err = cli("train", "--expert", "point", "--imitator", "point", "--maze", "umaze", "--demos",
+                       str(dataset), "--runs-dir", str(tmp_path / "runs"))
+    assert code == 2 and "not in xmorph/PointMaze-UMaze-v0" in err, err
+    assert list((tmp_path / "runs").iterdir()) == []
+
+
 def test_an_output_that_cannot_be_written_is_one_line_and_exit_2(cli, tmp_path):
     (tmp_path / "file").write_text("x")
     for argv in (["demos", "--expert", "point", "-n", "1", "--out", str(tmp_path / "file")],

@@ -265,6 +265,15 @@ class Run:
         self.truncate_metrics(state["step"])
         return state
 
+    def discard(self) -> bool:
+        """Close the run and remove its folder if it never reached a checkpoint (`_abandoned_start`): a run that
+        failed to start holds nothing worth keeping. Whether the folder was removed."""
+        self.close()
+        if self.path.is_dir() and _abandoned_start(self.path):
+            shutil.rmtree(self.path, ignore_errors=True)
+            return True
+        return False
+
     def close(self) -> None:
         if self._writer is not None:
             self._writer.close()

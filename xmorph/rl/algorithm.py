@@ -319,7 +319,12 @@ class OnPolicyAlgorithm(Algorithm):
         if self.config.torch_threads:
             torch.set_num_threads(self.config.torch_threads)
         torch.manual_seed(self.config.seed)
-        self._setup()
+        try:
+            self._setup()
+        except BaseException:
+            if not resume:
+                self.run.discard()  # refused or stopped at start-up: no empty run folder left behind
+            raise
         self._built = True
         if not resume:
             self.run.update_config(self.config_record())  # with what _setup resolved from the data
