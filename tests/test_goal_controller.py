@@ -61,6 +61,30 @@ def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
     assert "--walks" in both["path_following"]["measured_by"]
 
 
+def test_a_warm_start_with_another_value_network_loads_the_policy_alone(tmp_path):
+    import pytest
+    import torch
+
+    first = ControllerConfig(morphology="point", iterations=1, steps_per_iteration=256, eval_every=1,
+                             eval_episodes=1, hidden=(16,), value_hidden=(16,))
+    GoalController(first).learn(run_dir=tmp_path / "a", progress=False)
+    start = str(tmp_path / "a" / "checkpoints" / "latest.pt")
+    saved = torch.load(start, weights_only=False)["actor_critic"]
+
+    def warm_started(name: str, **changes) -> dict:
+        GoalController(first.replace(iterations=0, init_from=start, **changes)).learn(run_dir=tmp_path / name,
+                                                                                      progress=False)
+        return torch.load(tmp_path / name / "checkpoints" / "pretrain.pt", weights_only=False)["actor_critic"]
+
+    same = warm_started("same")
+    assert same.keys() == saved.keys() and all(torch.equal(saved[k], v) for k, v in same.items())
+    with pytest.warns(UserWarning, match="only its policy is loaded"):
+        narrower = warm_started("narrower", value_hidden=(8,))
+    policy = {k: v for k, v in narrower.items() if k.startswith("policy.")}
+    assert policy and all(torch.equal(saved[k], v) for k, v in policy.items())
+    assert narrower["value.0.weight"].shape[0] == 8
+
+
 def test_aim_through_pushes_close_subgoals_out_and_leaves_far_ones():
     """Subgoals closer than min_cells keep their direction at min_cells; farther ones (and min 0) are unchanged;
     torch and numpy agree."""

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -259,6 +260,9 @@ class ControllerConfig(OnPolicyConfig):
     path_cells: float | None = None
     """Paths end after half to 1.5 times this many cells and their end is to be reached; None: endless."""
     hidden: tuple[int, ...] = (256, 256)
+    value_hidden: tuple[int, ...] | None = (64, 64)
+    """The value network's hidden widths (None: `hidden`'s). It only scores returns for PPO, and a narrower one
+    than the policy's makes PPO's updates much cheaper (docs/why-defaults.md)."""
     init_log_std: float = -0.5
     """The policy's initial log-std."""
     init_from: str | None = None
@@ -410,7 +414,8 @@ def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None 
     if _maze_shapes(morphology) != _maze_shapes(base):
         return None
     made = json.loads(shipped.with_suffix(".json").read_text()) if shipped.with_suffix(".json").is_file() else {}
-    settings = {**made.get("config", {}), "morphology": morphology, "init_from": str(shipped), "seed": seed,
+    # a stage recorded without `value_hidden` ran before the field existed, its value network as wide as `hidden`
+    settings = {"value_hidden": None, **made.get("config", {}), "morphology": morphology, "init_from": str(shipped), "seed": seed,
                 "torch_threads": torch_threads}
     return ControllerConfig.from_dict(settings, strict=False)  # a field since gone from the record is dropped
 
@@ -458,9 +463,13 @@ def _warm_start(ac: ActorCritic, path: str | Path) -> None:
     action gain is set by `_setup`, from `_action_gain`)."""
     state = torch.load(path, map_location="cpu", weights_only=False)
     if isinstance(state, dict) and "actor_critic" in state:
-        ac.load_state_dict(state["actor_critic"])
-    else:
-        ac.policy.load_state_dict(load_policy_module(path).state_dict())
+        saved, own = state["actor_critic"], ac.state_dict()
+        if saved.keys() == own.keys() and all(saved[k].shape == v.shape for k, v in own.items()):
+            ac.load_state_dict(saved)
+            return
+        warnings.warn(f"{path}: its value network's widths differ from this run's `value_hidden`; only its policy "
+                      "is loaded, the value network starts fresh", stacklevel=2)
+    ac.policy.load_state_dict(load_policy_module(path).state_dict())
 
 
 def _action_gain(path: str | Path) -> float:
