@@ -60,8 +60,11 @@ def test_broken_mjcf_via_cli_says_it_does_not_compile(cli, tmp_path):
 def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_path, adapt):
     """A body with no shipped goal-conditioned controller: `xmorph train` says so, adapts its base body's
     controller to it (or, with `controller_adapt_steps=0`, trains one from scratch), then uses it."""
+    import torch
+
     import xmorph
     from xmorph.controller import shipped_controller
+    from xmorph.rl.policy import load_policy_module
 
     xmorph.register_morphology(name="t_bare_ant", base="ant")  # registered in Python: nothing shipped beside it
     code, out, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
@@ -87,6 +90,16 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
     if adapt:
         assert len(json.loads(calibration.read_text())["measured"]) == 4
     assert (tmp_path / "r" / "checkpoints" / "pretrained.pt").is_file()
+    # the same seed again, finding the controller there already, is the same run
+    code, out, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
+                         "--set", f"controller_adapt_steps={4096 if adapt else 0}", "--set", "explore_steps=500",
+                         "--set", "eval_episodes=2", "--iterations", "0",
+                         "--num-demos", "2", "--runs-dir", str(tmp_path), "--name", "again")
+    assert code == 0, err
+    assert "no controller is shipped" in out and "resuming" in out
+    first, again = (load_policy_module(tmp_path / name / "checkpoints" / "pretrained.pt").state_dict()
+                    for name in ("r", "again"))
+    assert first.keys() == again.keys() and all(torch.equal(first[k], again[k]) for k in first)
 
 
 def test_train_with_a_missing_controller_file_is_a_clear_error(cli, tmp_path):

@@ -270,7 +270,10 @@ class SAIL(OnPolicyAlgorithm):
             step = np.mean(np.concatenate([np.linalg.norm(np.diff(d.positions, axis=0), axis=1) for d in self.demos]))
             cfg = dataclasses.replace(cfg, lookahead=max(1, int(round(cfg.subgoal_cells / step))))
         if cfg.controller == "auto":
-            cfg = dataclasses.replace(cfg, controller=self._controller())
+            # a controller trained or adapted first draws from torch's generator: this run's draws after it are
+            # kept as they are when it finds the controller there already (the same seed, the same run)
+            with torch.random.fork_rng():
+                cfg = dataclasses.replace(cfg, controller=self._controller())
             tqdm.write(f"using the {cfg.imitator} controller {cfg.controller}")
         self.config = cfg
         self.expert_critic_inputs = np.concatenate([self._expert_critic_inputs(d) for d in self.demos])
