@@ -256,7 +256,8 @@ def variants() -> tuple[str, dict]:
     """Variants of the ant with no controller of their own, end to end (`benchmarks.variant_body`): the ant's
     controller adapted to the body, then SAIL's default main job in the U-maze; success over 100 episodes."""
     rows = []
-    for r in _glob("variant_*_seed*"):
+    for path in sorted(RESULTS.glob("variant_*_seed*.json")):
+        r = json.loads(path.read_text())
         total = r["adaptation_minutes"] + r["sail_minutes"]
         rows.append({"imitator": r["imitator"], "seed": r["config"]["seed"], "maze": r["config"]["maze"],
                      "controller": r["controller_source"].replace(str(ROOT) + "/", "").replace("/work/bench-wt/", ""),
@@ -266,7 +267,10 @@ def variants() -> tuple[str, dict]:
                      "training_minutes": total, "wall_minutes": r["wall_minutes_this_invocation"],
                      "init_success": r["init"]["success_rate"], "final_success": r["final"]["success_rate"],
                      "final_flip_rate": r["final"]["flip_rate"], "commit": r["commit"][:7],
-                     "load_average_1min": r["machine"]["load_average_1min"], "note": r.get("note", "")})
+                     "load_average_1min": r["machine"]["load_average_1min"], "note": r.get("note", ""),
+                     # the default command's rows carry its file name; another name is another setting
+                     "default_command": path.stem == f"variant_{r['imitator']}_{r['config']['maze']}_seed"
+                                                    f"{r['config']['seed']}"})
     lines = ["| body | maze | seed | controller | gain | adaptation: steps, min | SAIL: steps, min | "
              "training min (wall) | success: init -> final | flips | commit |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -644,7 +648,7 @@ def _variants_line(rows: list[dict]) -> str:
     if not rows:
         return f"| a variant of the ant with no controller, end to end | not measured yet | {details} |"
     bodies: dict[str, list[dict]] = {}
-    for r in sorted((r for r in rows if not r["note"]), key=lambda r: r["seed"]):
+    for r in sorted((r for r in rows if r["default_command"]), key=lambda r: r["seed"]):
         bodies.setdefault(r["imitator"], []).append(r)
 
     def body_text(name: str, runs: list[dict]) -> str:
