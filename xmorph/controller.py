@@ -415,8 +415,8 @@ def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None 
         return None
     made = json.loads(shipped.with_suffix(".json").read_text()) if shipped.with_suffix(".json").is_file() else {}
     # a stage recorded without `value_hidden` ran before the field existed, its value network as wide as `hidden`
-    settings = {"value_hidden": None, **made.get("config", {}), "morphology": morphology, "init_from": str(shipped), "seed": seed,
-                "torch_threads": torch_threads}
+    settings = {"value_hidden": None, **made.get("config", {}), "morphology": morphology, "init_from": str(shipped),
+                "seed": seed, "torch_threads": torch_threads}
     return ControllerConfig.from_dict(settings, strict=False)  # a field since gone from the record is dropped
 
 
