@@ -67,10 +67,10 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
     from xmorph.rl.policy import load_policy_module
 
     xmorph.register_morphology(name="t_bare_ant", base="ant")  # registered in Python: nothing shipped beside it
-    code, out, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
-                         "--set", f"controller_adapt_steps={4096 if adapt else 0}", "--set", "explore_steps=500",
-                         "--set", "eval_episodes=2", "--iterations", "0",
-                         "--num-demos", "2", "--runs-dir", str(tmp_path), "--name", "r")
+    train = ("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
+             "--set", f"controller_adapt_steps={4096 if adapt else 0}", "--set", "explore_steps=500",
+             "--set", "eval_episodes=2", "--iterations", "0", "--num-demos", "2", "--runs-dir", str(tmp_path))
+    code, out, err = cli(*train, "--name", "r")
     assert code == 0, err
     assert "no controller is shipped with 't_bare_ant'" in out
     assert ("adapting the ant controller to it (4096 env steps)" in out) == adapt
@@ -91,10 +91,7 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
         assert len(json.loads(calibration.read_text())["measured"]) == 4
     assert (tmp_path / "r" / "checkpoints" / "pretrained.pt").is_file()
     # the same seed again, finding the controller there already, is the same run
-    code, out, err = cli("train", "--expert", "point", "--imitator", "t_bare_ant", "--controller-steps", "512",
-                         "--set", f"controller_adapt_steps={4096 if adapt else 0}", "--set", "explore_steps=500",
-                         "--set", "eval_episodes=2", "--iterations", "0",
-                         "--num-demos", "2", "--runs-dir", str(tmp_path), "--name", "again")
+    code, out, err = cli(*train, "--name", "again")
     assert code == 0, err
     assert "no controller is shipped" in out and "resuming" in out
     first, again = (load_policy_module(tmp_path / name / "checkpoints" / "pretrained.pt").state_dict()
