@@ -10,7 +10,7 @@ from xmorph.sail.inverse import InverseDynamics, transitions
 from xmorph.rl.ppo import gae, gaussian_kl, gaussian_log_prob
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
-from xmorph.sail.vae import PredictorEnsemble, StatePredictor, lookahead_pairs, state_predictor
+from xmorph.sail.vae import StatePredictor, lookahead_pairs
 
 
 def _linear_sequences(n_seq=40, length=60, seed=0):
@@ -242,30 +242,6 @@ def test_numpy_state_predictor_equals_torch(kind, context_dim, residual):
     s, c = rng.normal(size=(5, 3)), rng.normal(size=(5, context_dim))
     want = f(torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32) if context_dim else None)
     np.testing.assert_allclose(f.numpy_forward()(s, c if context_dim else None), want.numpy(), atol=1e-5)
-
-
-def test_an_ensemble_predicts_its_members_mean_and_its_first_member_is_the_single_predictor():
-    rng = np.random.default_rng(0)
-    paths = [np.cumsum(rng.normal(0, 0.1, (30, 2)), axis=0) for _ in range(3)]
-    contexts = [np.repeat(p[-1:], len(p), 0) for p in paths]
-    kwargs = dict(kind="mlp", hidden=16, context_dim=2, final_approach_cells=0.5)
-    torch.manual_seed(0)
-    single = state_predictor(2, **kwargs)
-    single.fit(paths, epochs=3, seed=4, contexts=contexts)
-    torch.manual_seed(0)
-    ensemble = state_predictor(2, members=3, **kwargs)
-    ensemble.fit(paths, epochs=3, seed=4, contexts=contexts)
-    assert isinstance(single, StatePredictor) and isinstance(ensemble, PredictorEnsemble)
-    s, c = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
-    s_t, c_t = torch.as_tensor(s, dtype=torch.float32), torch.as_tensor(c, dtype=torch.float32)
-    members = torch.stack([m(s_t, c_t) for m in ensemble.members])
-    torch.testing.assert_close(ensemble.members[0](s_t, c_t), single(s_t, c_t))  # same draws, same network
-    assert not torch.allclose(members[1], members[0], atol=1e-3)  # the others drew their own
-    torch.testing.assert_close(ensemble(s_t, c_t), members.mean(0))
-    np.testing.assert_allclose(ensemble.numpy_forward()(s, c), members.mean(0).numpy(), atol=1e-5)
-    copy = state_predictor(**ensemble.kwargs)  # rebuilt from its record, as a saved policy is
-    copy.load_state_dict(ensemble.state_dict())
-    torch.testing.assert_close(copy(s_t, c_t), ensemble(s_t, c_t))
 
 
 def test_numpy_mlp_folds_the_affine_maps_and_chained_layers_exactly():

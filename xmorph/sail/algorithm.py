@@ -47,7 +47,7 @@ from xmorph.sail.inverse import GoalControllerInverse, InverseDynamics, transiti
 from xmorph.sail.prior import ActionPrior
 from xmorph.sail.spaces import StateSpace
 from xmorph.sail.subgoal_policy import SubgoalPolicy
-from xmorph.sail.vae import state_predictor
+from xmorph.sail.vae import StatePredictor
 from xmorph.tasks import ImitationSetup, make_task
 
 
@@ -80,8 +80,6 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     """Condition f on the task's goal; None: yes in the goal space, no in the full state space."""
     predictor_epochs: int = 100
     """Epochs of f's training on the expert's states."""
-    predictor_members: int = 1
-    """f as the mean of this many predictors, each from its own random draws (1: one network, the paper's)."""
 
     # Inverse dynamics g
     controller: str | None = None
@@ -160,8 +158,8 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
     bounds = {"beta": ">= 0", "lookahead": ">= 1", "subgoal_cells": "> 0", "min_subgoal_cells": ">= 0",
-              "final_approach_cells": ">= 0", "predictor_epochs": ">= 1", "predictor_members": ">= 1",
-              "controller_steps": ">= 1", "controller_adapt_steps": ">= 0", "explore_steps": ">= 0", "explore_hold": ">= 1",
+              "final_approach_cells": ">= 0", "predictor_epochs": ">= 1", "controller_steps": ">= 1",
+              "controller_adapt_steps": ">= 0", "explore_steps": ">= 0", "explore_hold": ">= 1",
               "inverse_hidden": ">= 1", "inverse_pretrain_updates": ">= 0", "inverse_updates": ">= 0",
               "inverse_batch": ">= 1", "inverse_capacity": ">= 1", "sigma": "> 0", "pretrain_updates": ">= 0",
               "pretrain_lr": "> 0", "pretrain_rounds": ">= 0", "pretrain_round_steps": ">= 1", "critic_steps": ">= 0",
@@ -279,10 +277,9 @@ class SAIL(OnPolicyAlgorithm):
             tqdm.write(f"using the {cfg.imitator} controller {cfg.controller}")
         self.config = cfg
         self.expert_critic_inputs = np.concatenate([self._expert_critic_inputs(d) for d in self.demos])
-        self.predictor = state_predictor(self.space.dim, members=cfg.predictor_members, kind=cfg.predictor,
-                                         beta=cfg.beta, lookahead=cfg.lookahead, residual=cfg.residual,
-                                         context_dim=2 if cfg.goal_conditioned else 0,
-                                         final_approach_cells=cfg.final_approach_cells)
+        self.predictor = StatePredictor(self.space.dim, kind=cfg.predictor, beta=cfg.beta, lookahead=cfg.lookahead,
+                                        residual=cfg.residual, context_dim=2 if cfg.goal_conditioned else 0,
+                                        final_approach_cells=cfg.final_approach_cells)
         if cfg.controller:
             self.inverse = GoalControllerInverse(load_policy_module(cfg.controller), self.task.state_dim,
                                                  self.task.act_dim, self.task.cell_size, self.task.goal_in_obs,

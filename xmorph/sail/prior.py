@@ -7,12 +7,12 @@ import torch
 
 from xmorph.sail.inverse import InverseDynamics
 from xmorph.sail.spaces import StateSpace
-from xmorph.sail.vae import PredictorEnsemble, StatePredictor
+from xmorph.sail.vae import StatePredictor
 
 
 class ActionPrior:
-    def __init__(self, predictor: StatePredictor | PredictorEnsemble, inverse: InverseDynamics, space: StateSpace,
-                 sigma: float = 0.1, low: float | None = -1.0, high: float | None = 1.0):
+    def __init__(self, predictor: StatePredictor, inverse: InverseDynamics, space: StateSpace, sigma: float = 0.1,
+                 low: float | None = -1.0, high: float | None = 1.0):
         self.predictor, self.inverse, self.space = predictor, inverse, space
         self.sigma, self.low, self.high = sigma, low, high
 

@@ -27,7 +27,7 @@ from torch import nn
 from xmorph.rl.policy import GaussianMLPPolicy
 from xmorph.goals import aim_through, flatten_goal_obs
 from xmorph.rl.nets import Normalizer
-from xmorph.sail.vae import PredictorEnsemble, StatePredictor, state_predictor
+from xmorph.sail.vae import StatePredictor
 
 
 class SubgoalPolicy(nn.Module):
@@ -42,7 +42,7 @@ class SubgoalPolicy(nn.Module):
                        "min_subgoal_cells": min_subgoal_cells}
         self.min_subgoal_cells = min_subgoal_cells
         self.controller = GaussianMLPPolicy(**controller)
-        self.predictor = state_predictor(**predictor)
+        self.predictor = StatePredictor(**predictor)
         self.predictor.requires_grad_(False)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
         self.normalizer = Normalizer(obs_dim)
@@ -52,7 +52,7 @@ class SubgoalPolicy(nn.Module):
         self._body = obs_dim - 4
 
     @classmethod
-    def from_parts(cls, controller: GaussianMLPPolicy, predictor: StatePredictor | PredictorEnsemble, obs_dim: int,
+    def from_parts(cls, controller: GaussianMLPPolicy, predictor: StatePredictor, obs_dim: int,
                    sigma: float, min_subgoal_cells: float = 0.0) -> SubgoalPolicy:
         """A policy equal to the prior: a copy of `controller`, `predictor`'s weights, std `sigma`, subgoals
         aimed through as the prior's inverse model aims them (`min_subgoal_cells`)."""

@@ -16,8 +16,6 @@ Two choices beyond the paper, both switchable:
 - ``final_approach_cells=r`` (goal-conditioned, goal-space predictors only): within r of the goal the prediction
   is the goal itself. Off the expert's states the learnt f is an extrapolation, and in the goal's cell another
   body is off them: it enters where the point did not (docs/why-defaults.md).
-- ``state_predictor(members=m)`` averages m predictors that differ only in their random draws
-  (`PredictorEnsemble`): where f extrapolates, one network's guess is as much its initial weights' as the data's.
 """
 
 from __future__ import annotations
@@ -179,47 +177,3 @@ class StatePredictor(nn.Module):
                 total += float(loss.detach()) * len(idx)
             history.append(total / len(s))
         return history
-
-
-class PredictorEnsemble(nn.Module):
-    """The mean prediction of `members` state predictors of one kind, each initialised and shuffled by its own
-    draws and trained on the same data. Member 0 is the predictor a single run would train (same draws)."""
-
-    def __init__(self, members: int = 2, **kwargs):
-        super().__init__()
-        if members < 2:
-            raise ValueError(f"an ensemble needs at least 2 members, got {members}")
-        self.members = nn.ModuleList(StatePredictor(**kwargs) for _ in range(members))
-        self.kwargs = {**self.members[0].kwargs, "members": members}
-        first = self.members[0]
-        self.kind, self.lookahead, self.context_dim = first.kind, first.lookahead, first.context_dim
-        self.final_approach_cells = first.final_approach_cells
-
-    @torch.no_grad()
-    def forward(self, s: torch.Tensor, context: torch.Tensor | None = None) -> torch.Tensor:
-        return torch.stack([m(s, context) for m in self.members]).mean(0)
-
-    def numpy_forward(self):
-        """A frozen numpy copy of `forward` (`StatePredictor.numpy_forward`, averaged)."""
-        forwards = [m.numpy_forward() for m in self.members]
-        scale = 1.0 / len(forwards)
-
-        def forward(s: np.ndarray, context: np.ndarray | None = None) -> np.ndarray:
-            total = forwards[0](s, context)
-            for f in forwards[1:]:
-                total = total + f(s, context)
-            return total * scale
-
-        return forward
-
-    def fit(self, trajectories: Sequence[np.ndarray], epochs: int = 200, seed: int = 0, **kwargs) -> list[float]:
-        """Each member as `StatePredictor.fit` with seed `seed + k`; returns the members' mean loss per epoch."""
-        histories = [m.fit(trajectories, epochs=epochs, seed=seed + k, **kwargs) for k, m in enumerate(self.members)]
-        return list(np.mean(histories, axis=0))
-
-
-def state_predictor(state_dim: int, members: int = 1, **kwargs) -> StatePredictor | PredictorEnsemble:
-    """A state predictor from its `kwargs` record: one network, or the mean of `members` of them."""
-    if members > 1:
-        return PredictorEnsemble(members, state_dim=state_dim, **kwargs)
-    return StatePredictor(state_dim, **kwargs)
