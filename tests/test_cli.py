@@ -82,6 +82,7 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
     assert config["morphology"] == "t_bare_ant"
     assert config["init_from"] == (str(shipped_controller("ant")) if adapt else None)
     assert (config["action_gain"] in (0.7, 0.525, 0.35, 0.245)) == adapt  # the gain calibrated on the body
+    assert config["flip_penalty"] == (10.0 if adapt else 2.0)  # the adaptation's own, not the ant's last stage's
     # the adaptation keeps the ant's last stage's value network (its record predates `value_hidden`: as wide as
     # the policy); a controller from scratch takes the default
     assert config["value_hidden"] == (None if adapt else [64, 64])

@@ -403,10 +403,12 @@ def shipped_controller(morphology: str) -> Path | None:
     return path if path.is_file() else None
 
 
-def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None = 1) -> ControllerConfig | None:
+def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None = 1,
+                      flip_penalty: float | None = None) -> ControllerConfig | None:
     """How a variant of a body with a shipped controller gets its own: the base's controller, fine-tuned on the
-    variant's own experience with the settings of the base's last training stage. None when the body has no
-    base with a controller, or when the two differ in their observations or actions (not a variant)."""
+    variant's own experience with the settings of the base's last training stage (and `flip_penalty`, if given,
+    as its penalty for a fall). None when the body has no base with a controller, or when the two differ in
+    their observations or actions (not a variant)."""
     base = get_morphology(morphology).base
     shipped = shipped_controller(base) if base else None
     if shipped is None:
@@ -416,7 +418,8 @@ def adaptation_config(morphology: str, seed: int = 0, torch_threads: int | None 
     made = json.loads(shipped.with_suffix(".json").read_text()) if shipped.with_suffix(".json").is_file() else {}
     # a stage recorded without `value_hidden` ran before the field existed, its value network as wide as `hidden`
     settings = {"value_hidden": None, **made.get("config", {}), "morphology": morphology, "init_from": str(shipped),
-                "seed": seed, "torch_threads": torch_threads}
+                "seed": seed, "torch_threads": torch_threads,
+                **({} if flip_penalty is None else {"flip_penalty": flip_penalty})}
     return ControllerConfig.from_dict(settings, strict=False)  # a field since gone from the record is dropped
 
 

@@ -90,6 +90,9 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     controller_adapt_steps: int = 1_000_000
     """Env steps to adapt the base body's controller to a variant of it (same joints and actuators) when
     `controller` is 'auto' and none is shipped with the variant; 0 trains one from scratch instead."""
+    controller_adapt_flip_penalty: float | None = 10.0
+    """The flip penalty of that adaptation (None: the base's last stage's own). A variant's falls are most of what
+    it loses in a maze; a fall that costs more than the ant's 2 halves them on some bodies (docs/why-defaults.md)."""
     finetune_controller: bool = False
     """Also fine-tune the controller by hindsight on the imitator's own transitions."""
     explore_steps: int = 20_000
@@ -159,7 +162,8 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
 
     bounds = {"beta": ">= 0", "lookahead": ">= 1", "subgoal_cells": "> 0", "min_subgoal_cells": ">= 0",
               "final_approach_cells": ">= 0", "predictor_epochs": ">= 1", "controller_steps": ">= 1",
-              "controller_adapt_steps": ">= 0", "explore_steps": ">= 0", "explore_hold": ">= 1",
+              "controller_adapt_steps": ">= 0", "controller_adapt_flip_penalty": ">= 0", "explore_steps": ">= 0",
+              "explore_hold": ">= 1",
               "inverse_hidden": ">= 1", "inverse_pretrain_updates": ">= 0", "inverse_updates": ">= 0",
               "inverse_batch": ">= 1", "inverse_capacity": ">= 1", "sigma": "> 0", "pretrain_updates": ">= 0",
               "pretrain_lr": "> 0", "pretrain_rounds": ">= 0", "pretrain_round_steps": ">= 1", "critic_steps": ">= 0",
@@ -313,7 +317,8 @@ class SAIL(OnPolicyAlgorithm):
             return str(shipped)
         run_dir = self.run.path.parent / f"controller-{cfg.imitator}-s{cfg.seed}"
         resume = (run_dir / "config.yaml").is_file()
-        adapt = adaptation_config(cfg.imitator, cfg.seed, cfg.torch_threads) if cfg.controller_adapt_steps else None
+        adapt = (adaptation_config(cfg.imitator, cfg.seed, cfg.torch_threads, cfg.controller_adapt_flip_penalty)
+                 if cfg.controller_adapt_steps else None)
         if adapt is not None:
             how, steps = f"adapting the {get_morphology(cfg.imitator).base} controller to it", cfg.controller_adapt_steps
             if not resume:  # a resumed adaptation keeps the gain its config recorded
