@@ -59,7 +59,8 @@ def train_and_evaluate(run: Path, tree: Path = ROOT) -> dict:
             "collect_steps_per_second": last["env_steps"] / timings["collect"],
             "env_steps_per_second_inside_collection": last["env_steps"] / timings["collect_in_env"],
             "init_success_rate_20_episodes": init.get("init/success_rate"),
-            "num_envs": yaml.safe_load((run / "config.yaml").read_text())["num_envs"],
+            # code before num_envs existed collected in one env and wrote no such field
+            "num_envs": yaml.safe_load((run / "config.yaml").read_text()).get("num_envs", 1),
             "evaluation": json.loads((run / "evaluation.json").read_text())}
 
 
