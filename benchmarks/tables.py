@@ -689,6 +689,14 @@ def _speed_line() -> str:
         floor = _load("antmaze_default_train_physics_ceiling")
         shown += (f"; {floor['train_wall_seconds']:.0f} s in another invocation, "
                   f"{floor['physics_ceiling']['train_seconds']:.0f} s with its collection at the physics' own rate")
+    if (RESULTS / "antmaze_default_train_other_host.json").is_file():  # hosts of one kind differ by 2x or more
+        other = _load("antmaze_default_train_other_host")
+        faster = other["bare_env_steps_per_second"] / run["bare_env_steps_per_second"]
+        other_before = other["against_run"]
+        shown += (f"; on a host whose bare env steps {faster:.1f}x as fast, {other['train_wall_seconds']:.0f} s, "
+                  f"{other['evaluation']['successes']}/100 (at {other['against']}: "
+                  f"{other_before['train_wall_seconds']:.0f} s; {other['speedup']['train']:.1f}x), collection "
+                  f"{other['collect_fraction_of_bare_env']:.2f}x the bare env's steps/s")
     if (RESULTS / "collect_rate_physics_ceiling.json").is_file():
         ceiling = _load("collect_rate_physics_ceiling")["median"]
         physics = ceiling["physics_steps_per_second_2_threads"] / ceiling["bare_steps_per_second"]
