@@ -92,7 +92,7 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     `controller` is 'auto' and none is shipped with the variant; 0 trains one from scratch instead."""
     controller_adapt_flip_penalty: float | None = 10.0
     """The flip penalty of that adaptation (None: the base's last stage's own). A variant's falls are most of what
-    it loses in a maze; a fall that costs more than the ant's 2 halves them on some bodies (docs/why-defaults.md)."""
+    it loses in a maze, and a fall that costs more than the ant's 2 leaves fewer of them (docs/why-defaults.md)."""
     finetune_controller: bool = False
     """Also fine-tune the controller by hindsight on the imitator's own transitions."""
     explore_steps: int = 20_000
