@@ -96,3 +96,16 @@ def test_presets_are_data_picked_from_the_pair_and_recorded():
     assert SAIL(expert="ant", imitator="heavy_ant", maze=None, demos="d", preset="none").config.kl_coef == 1.0
     with pytest.raises(ConfigError, match="unknown preset 'fast'"):
         SAIL(preset="fast")
+
+
+def test_a_variant_steered_by_a_controller_is_kept_closer_to_its_prior():
+    """kl_coef None: 3.0 for a variant of another body with a controller, 1.0 for a body of its own kind; a value
+    given is kept, and use_kl False drops the term whatever it is."""
+    def kl(imitator: str, **fields) -> tuple[float, float]:
+        config = SAIL(expert="point", imitator=imitator, maze="umaze", **fields).config
+        return config.kl_coef, config.ppo.kl_coef
+
+    assert kl("heavy_ant") == (3.0, 3.0)  # recorded resolved, so a resumed run keeps it
+    assert kl("ant") == (1.0, 1.0) and kl("rover") == (1.0, 1.0)
+    assert kl("heavy_ant", kl_coef=1.0) == (1.0, 1.0)
+    assert kl("heavy_ant", use_kl=False) == (3.0, 0.0)

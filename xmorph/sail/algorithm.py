@@ -155,8 +155,10 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
     # PPO with the KL prior (Section 4.4)
     use_kl: bool = True
     """The KL term to the prior in PPO's objective; False drops it (ablation, Figure 4a)."""
-    kl_coef: float = 1.0
-    """lambda, the weight of KL(pi || prior) against the clipped surrogate (the paper gives no value)."""
+    kl_coef: float | None = None
+    """lambda, the weight of KL(pi || prior) against the clipped surrogate (the paper gives no value). None: 3.0
+    for a variant of another body (its morphology names a base) steered by a controller, whose gait adapted
+    near its falls is kept closer to the prior; else 1.0."""
     value_warmup: int = 5
     ppo: PPOConfig = field(default_factory=PPOConfig)
 
@@ -197,9 +199,12 @@ class SAILConfig(OnPolicyConfig, ImitationSetup):
             raise ConfigError(f"predictor must be 'vae' or 'mlp', got {self.predictor!r}")
         if self.final_approach_cells and not (space == "goal" and goal_conditioned):
             raise ConfigError("final_approach_cells needs the goal space and a goal-conditioned predictor")
-        ppo = dataclasses.replace(self.ppo, kl_coef=self.kl_coef if self.use_kl else 0.0)
+        kl_coef = self.kl_coef
+        if kl_coef is None:
+            kl_coef = 3.0 if self.controller and get_morphology(self.imitator).base else 1.0
+        ppo = dataclasses.replace(self.ppo, kl_coef=kl_coef if self.use_kl else 0.0)
         return dataclasses.replace(self, state_space=space, ppo=ppo, goal_conditioned=goal_conditioned,
-                                   policy=policy)
+                                   policy=policy, kl_coef=kl_coef)
 
 
 def maze_preset_settings(maze: str | Maze, preset: str, imitator: str) -> dict[str, Any]:
