@@ -274,20 +274,20 @@ def variants() -> tuple[str, dict]:
     lines = ["| body | maze | seed | controller | gain | adaptation: steps, min | SAIL: steps, min | "
              "training min (wall) | success: init -> final | flips | commit |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    notes = []
+    notes: list[str] = []  # one footnote per distinct note, shared by the rows that carry it
     for r in rows:
         wall = f" ({r['wall_minutes']:.0f})" if r["wall_minutes"] else ""
         gain = "-" if r["action_gain"] is None else f"{r['action_gain']:.2f}"
-        if r["note"]:
-            notes.append(f"[{len(notes) + 1}] {r['note']}")
-        body = f"{r['imitator']} [{len(notes)}]" if r["note"] else r["imitator"]
+        if r["note"] and r["note"] not in notes:
+            notes.append(r["note"])
+        body = f"{r['imitator']} [{notes.index(r['note']) + 1}]" if r["note"] else r["imitator"]
         lines.append(f"| {body} | {r['maze']} | {r['seed']} | {r['controller']} | {gain} | "
                      f"{r['adaptation_env_steps']:,}, "
                      f"{r['adaptation_minutes']:.1f} | {r['sail_env_steps']:,}, {r['sail_minutes']:.1f} | "
                      f"{r['training_minutes']:.1f}{wall} | {r['init_success']:.2f} -> {r['final_success']:.2f} | "
                      f"{r['final_flip_rate']:.2f} | {r['commit']} |")
     if notes:
-        lines += [""] + [f"{n}  " for n in notes]
+        lines += [""] + [f"[{i}] {n}  " for i, n in enumerate(notes, 1)]
     return "\n".join(lines) + "\n", {"rows": rows}
 
 
