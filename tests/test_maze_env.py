@@ -154,3 +154,25 @@ def test_dense_reward_option():
     obs, _ = env.reset(seed=0)
     _, reward, *_ = env.step(np.zeros(2))
     assert 0.0 < reward < 1.0
+
+
+@pytest.mark.parametrize("reward_type", ["sparse", "dense"])
+def test_step_reward_and_success_follow_the_maze_rules(reward_type):
+    # the step computes its distance once; its reward must be gymnasium-robotics' `compute_reward` and its
+    # success and goal cell the norm's and the maze's, on steps near the goal as well as far from it
+    env = MazeEnv("point", "umaze", reward_type=reward_type, continuing_task=True)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    seen_success = False
+    for t in range(300):
+        if t % 50 == 0:  # put the point near the goal now and then, within and beyond the success radius
+            qpos = env.data.qpos.copy()
+            qpos[:2] = env.goal + rng.uniform(-0.6, 0.6, 2)
+            env.body_env.set_state(qpos, np.zeros_like(env.data.qvel))
+        obs, reward, _, _, info = env.step(rng.uniform(-1.0, 1.0, 2))
+        achieved = obs["achieved_goal"]
+        assert reward == float(env.compute_reward(achieved, env.goal, info))
+        assert info["success"] == (np.linalg.norm(achieved - env.goal) <= env.success_radius)
+        assert info["goal_cell_reached"] == (env.maze_spec.cell_of(env.to_goal_space(achieved)) == env.goal_cell)
+        seen_success |= info["success"]
+    assert seen_success

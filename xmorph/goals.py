@@ -44,6 +44,12 @@ def flatten_goal_obs(obs: dict[str, np.ndarray], cell_size: float) -> np.ndarray
                           axis=-1)
 
 
+def norm_last(v: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v, axis=-1, keepdims=True)``, the same numbers without its Python overhead (a third of
+    its cost on the one 2-vector that a policy reads each step)."""
+    return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=True))
+
+
 def aim_through(relative, min_cells: float):
     """Push subgoals closer than `min_cells` out to that distance, in the same direction (torch or numpy).
 
@@ -55,7 +61,7 @@ def aim_through(relative, min_cells: float):
     if isinstance(relative, torch.Tensor):
         distance = relative.norm(dim=-1, keepdim=True).clamp_min(1e-6)
         return relative * torch.clamp(min_cells / distance, min=1.0)
-    distance = np.maximum(np.linalg.norm(relative, axis=-1, keepdims=True), 1e-6)
+    distance = np.maximum(norm_last(relative), 1e-6)
     return relative * np.maximum(min_cells / distance, 1.0)
 
 

@@ -11,6 +11,7 @@ y up, which is gymnasium-robotics' metric layout divided by the cell size.
 
 from __future__ import annotations
 
+import math
 import os
 from collections import deque
 from collections.abc import Mapping, Sequence
@@ -84,7 +85,7 @@ class Maze:
 
     def cell_of(self, xy: Sequence[float]) -> Cell:
         rows, cols = self.shape
-        return int(np.floor(rows / 2.0 - xy[1])), int(np.floor(xy[0] + cols / 2.0))
+        return math.floor(rows / 2.0 - xy[1]), math.floor(xy[0] + cols / 2.0)
 
     def shortest_path(self, start: Cell, goal: Cell) -> list[Cell]:
         """Cells from `start` to `goal` inclusive, 4-connected, by breadth-first search; [] if unreachable."""

@@ -15,6 +15,7 @@ AntMaze: the same walls, the same time limits, the same `info["success"]`. What 
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 from pathlib import Path
@@ -143,8 +144,11 @@ class MazeEnv(maze_v4.MazeEnv):
 
     def step(self, action: np.ndarray):
         obs = self._get_obs(self._move_body(self.body_env, action))
-        info = self._info(obs["achieved_goal"])
-        reward = float(self.compute_reward(obs["achieved_goal"], self.goal, info))
+        distance = self._distance_to_goal(obs["achieved_goal"])
+        info = self._info(obs["achieved_goal"], distance)
+        # `compute_reward`'s numbers from the distance computed once: gymnasium-robotics' reward, whose sparse
+        # form counts 0.45 m whatever `success_radius` says
+        reward = float(np.exp(-distance)) if self.reward_type == "dense" else float(distance <= SUCCESS_RADIUS)
         terminated = info["flipped"] or (info["success"] and not self.continuing_task)
         self.update_goal(obs["achieved_goal"])
         if self.render_mode == "human":
@@ -191,16 +195,24 @@ class MazeEnv(maze_v4.MazeEnv):
         self.body_env.model.site_pos[self.target_site_id] = np.append(self.goal, height)
 
     def _get_obs(self, body_obs: np.ndarray) -> dict[str, np.ndarray]:
+        body_obs = np.asarray(body_obs, dtype=np.float64)  # indexing copies: the dict owns its arrays
         return {
-            "observation": body_obs[self._keep].astype(np.float64),
-            "achieved_goal": body_obs[self._goal_index].astype(np.float64),
-            "desired_goal": self.goal.astype(np.float64).copy(),
+            "observation": body_obs[self._keep],
+            "achieved_goal": body_obs[self._goal_index],
+            "desired_goal": np.array(self.goal, dtype=np.float64),
         }
 
-    def _info(self, achieved: np.ndarray) -> dict[str, Any]:
-        success = bool(np.linalg.norm(achieved - self.goal) <= self.success_radius)
-        cell = self.maze_spec.cell_of(self.to_goal_space(achieved))
-        return {"success": success, "goal_cell_reached": cell == self.goal_cell, "flipped": self._flipped()}
+    def _distance_to_goal(self, achieved: np.ndarray) -> float:
+        dx, dy = (achieved - self.goal).tolist()  # in Python floats: numpy's per-call cost, not the sum, dominates
+        return math.sqrt(dx * dx + dy * dy)
+
+    def _info(self, achieved: np.ndarray, distance: float | None = None) -> dict[str, Any]:
+        if distance is None:
+            distance = self._distance_to_goal(achieved)
+        x, y = achieved.tolist()
+        cell = self.maze_spec.cell_of((x / self.cell_size, y / self.cell_size))
+        return {"success": distance <= self.success_radius, "goal_cell_reached": cell == self._goal_cell,
+                "flipped": self._flipped()}
 
     def _flipped(self) -> bool:
         return self._upside_down is not None and self._upside_down()

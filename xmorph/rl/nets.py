@@ -101,12 +101,19 @@ def numpy_mlp(seq: nn.Sequential | list[nn.Sequential], inputs: Affine | None = 
     if output is not None:  # (x @ w + b) * scale + shift
         w, b = layers[-1]
         layers[-1] = (w * output[0], b * output[0] + output[1])
-    layers = [tuple(a.astype(dtype) for a in layer) if isinstance(layer, tuple) else layer for layer in layers]
+    steps: list[list] = []  # [w, b, the nonlinearity after x @ w + b or None]
+    for layer in layers:
+        if isinstance(layer, tuple):
+            steps.append([*(a.astype(dtype) for a in layer), None])
+        else:
+            steps[-1][2] = layer
 
     def forward(x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype)  # a float64 input would promote every product back to float64
-        for layer in layers:
-            x = x @ layer[0] + layer[1] if isinstance(layer, tuple) else layer(x)
+        for w, b, nonlinearity in steps:
+            x = x @ w + b
+            if nonlinearity is not None:
+                x = nonlinearity(x)
         return x
 
     return forward

@@ -176,28 +176,35 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
     n = len(batch.obs)
     with torch.no_grad():  # what the networks read of the batch that no update of their weights changes
         prepared, value_inputs = ac.policy.prepare(batch.obs), ac.policy.normalizer(batch.obs)
+    with_prior = cfg.kl_coef > 0  # at weight 0 the KL term's gradient is zero: it is not computed at all
+    columns = (prepared, value_inputs, batch.actions, batch.log_probs, batch.advantages, batch.returns,
+               *((batch.prior_mean, batch.prior_std) if with_prior else ()))
     stats = {"policy_loss": 0.0, "value_loss": 0.0, "kl_prior": 0.0, "approx_kl": 0.0, "clip_frac": 0.0}
     count, epochs_run, kl_passed = 0, 0, False
     for _ in range(cfg.epochs):
         if kl_passed:
             break
         epochs_run += 1
-        for idx in torch.randperm(n, generator=gen).split(cfg.minibatch_size):
-            mean, log_std = ac.policy.from_prepared(prepared[idx])
-            log_prob = gaussian_log_prob(batch.actions[idx], mean, log_std)
-            log_ratio = log_prob - batch.log_probs[idx]
+        # the epoch's order applied to each column once, so that a minibatch is a slice of each, not a gather
+        order = torch.randperm(n, generator=gen)
+        shuffled = [c[order] for c in columns]
+        for start in range(0, n, cfg.minibatch_size):
+            z, v_in, actions, old_log_probs, adv, returns, *prior = (
+                c[start:start + cfg.minibatch_size] for c in shuffled)
+            mean, log_std = ac.policy.from_prepared(z)
+            log_prob = gaussian_log_prob(actions, mean, log_std)
+            log_ratio = log_prob - old_log_probs
             ratio = log_ratio.exp()
             with torch.no_grad():
                 approx_kl = float((ratio - 1 - log_ratio).mean())  # Schulman's k3 estimator, always >= 0
             if update_policy and cfg.target_kl is not None and approx_kl > 1.5 * cfg.target_kl:
                 kl_passed = True
                 break
-            adv = batch.advantages[idx]
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(idx) > 1 else adv
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(adv) > 1 else adv
             surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
-            kl_prior = gaussian_kl(mean, log_std.exp(), batch.prior_mean[idx], batch.prior_std[idx]).mean()
-            value_loss = (ac.v_normalized(value_inputs[idx]) - batch.returns[idx]).pow(2).mean()
-            policy_loss = -surrogate + cfg.kl_coef * kl_prior
+            kl_prior = gaussian_kl(mean, log_std.exp(), *prior).mean() if with_prior else torch.zeros(())
+            value_loss = (ac.v_normalized(v_in) - returns).pow(2).mean()
+            policy_loss = -surrogate + cfg.kl_coef * kl_prior if with_prior else -surrogate
             loss = cfg.value_coef * value_loss + (policy_loss if update_policy else 0.0)
             optimizer.zero_grad()
             loss.backward()

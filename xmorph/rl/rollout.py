@@ -91,10 +91,12 @@ def _collect_block(env, mean_of: Callable[[np.ndarray], np.ndarray], std: np.nda
     failed = np.zeros(steps, np.float32)
     end = np.zeros(steps, np.float32)
     successes: list[bool] = []
+    explore = noise * std
     for t in range(steps):
         obs_buf[t] = x
         means[t] = mean_of(x)
-        action = np.clip(means[t] + std * noise[t], -1.0, 1.0)
+        action = means[t] + explore[t]
+        np.minimum(np.maximum(action, -1.0, out=action), 1.0, out=action)  # np.clip's numbers, without its wrapper
         start = clock()
         obs, rewards[t], terminated, truncated, info = env.step(action)
         env_seconds += clock() - start

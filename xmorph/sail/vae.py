@@ -27,6 +27,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from xmorph.goals import norm_last
 from xmorph.rl.nets import Normalizer, adam, as_tensor, gaussian_latent, minibatches, mlp, numpy_mlp, numpy_normalizer
 
 
@@ -142,7 +143,7 @@ class StatePredictor(nn.Module):
             pred = net(np.concatenate([s, context], axis=-1) if conditioned else s)
             pred = s + pred if residual else pred
             if final_approach:
-                near = np.linalg.norm(context - s, axis=-1, keepdims=True) < final_approach
+                near = norm_last(context - s) < final_approach
                 pred = np.where(near, context, pred)
             return pred
 
