@@ -8,8 +8,9 @@ in one process, the bare environment's step rate under random actions, the per-s
 alone, and `collect`'s step rate with each number of envs in `--envs` (`num_envs`: blocks of the steps in
 parallel threads; this checkout only), beside the body's physics alone in as many threads (`physics_rate`: the
 ceiling of threading on this machine). With `--against REV` the same measurement runs on REV's code (a temporary git
-worktree, imported in a child process), alternating with this checkout's round by round so that both see the
-same machine load; the result has the medians of each and their ratios. Writes benchmarks/results/NAME.json (collect_rate.json).
+worktree, imported in a child process; `--envs` above 1 needs a REV whose `collect` takes a list of envs),
+alternating with this checkout's round by round so that both see the same machine load; the result has the
+medians of each and their ratios. Writes benchmarks/results/NAME.json (collect_rate.json).
 """
 
 from __future__ import annotations
@@ -111,7 +112,7 @@ def main() -> None:
     with checkout(args.against) if args.against else contextlib.nullcontext() as tree:
         for r in range(args.rounds):
             if args.against:
-                theirs.append(_child_round(tree, args.steps))
+                theirs.append(_child_round(tree, args.steps, tuple(args.envs)))
                 print(f"round {r} {args.against}: {theirs[-1]}", flush=True)
             ours.append(_child_round(ROOT, args.steps, tuple(args.envs)))
             print(f"round {r} this checkout: {ours[-1]}", flush=True)
@@ -123,6 +124,9 @@ def main() -> None:
         result["against"] = args.against
         result["policy_mean_speedup"] = before["policy_mean_us"] / result["median"]["policy_mean_us"]
         result["collect_speedup"] = result["median"]["collect_steps_per_second"] / before["collect_steps_per_second"]
+        for n in (n for n in args.envs if n > 1):
+            key = f"collect_steps_per_second_{n}_envs"
+            result[f"collect_speedup_{n}_envs"] = result["median"][key] / before[key]
     path = write_result(args.name, result)
     m = result["median"]
     print(f"this checkout: bare {m['bare_steps_per_second']:.0f} steps/s, collect {m['collect_steps_per_second']:.0f} "
@@ -136,6 +140,9 @@ def main() -> None:
         print(f"{args.against}: collect {before['collect_fraction_of_bare']:.0%} of bare, policy mean "
               f"{before['policy_mean_us']:.0f} us; speedup: policy mean {result['policy_mean_speedup']:.2f}x, "
               f"collect {result['collect_speedup']:.2f}x")
+        for n in (n for n in args.envs if n > 1):
+            print(f"  in {n} envs: {args.against} {before[f'collect_fraction_of_bare_{n}_envs']:.2f}x bare; "
+                  f"speedup {result[f'collect_speedup_{n}_envs']:.2f}x")
     print(f"wrote {path}")
 
 
