@@ -675,6 +675,23 @@ def _rover_line(data: dict) -> str:
             f"seed{'s' if seeds > 1 else ''} | {shown} | {details} |")
 
 
+def _collection_and_controller(collect_file: str, controller_file: str) -> str:
+    """One host's collection in two envs against its bare env, and its controller's speed-up."""
+    shown = ""
+    if (RESULTS / f"{collect_file}.json").is_file():
+        rates = _load(collect_file)["median"]
+        physics = rates["physics_steps_per_second_2_threads"] / rates["bare_steps_per_second"]
+        shown += (f"; collection in two envs {rates['collect_fraction_of_bare_2_envs']:.2f}x the bare env's "
+                  f"steps/s (the physics alone in two threads: {physics:.2f}x)")
+    if (RESULTS / f"{controller_file}.json").is_file():
+        controller = _load(controller_file)
+        shown += (f"; the ant's controller trains at {controller['speedup']['env_steps_per_second']:.2f}x the env "
+                  f"steps/s of {controller['against']}")
+        if "physics_ceiling" in controller:
+            shown += f" ({controller['physics_ceiling']['speedup']:.2f}x with its collection at the physics' rate)"
+    return shown
+
+
 def _speed_line() -> str:
     details = "[antmaze](docs/experiments/antmaze.md)"
     if not (RESULTS / "antmaze_default_train.json").is_file():
@@ -689,25 +706,15 @@ def _speed_line() -> str:
         floor = _load("antmaze_default_train_physics_ceiling")
         shown += (f"; {floor['train_wall_seconds']:.0f} s in another invocation, "
                   f"{floor['physics_ceiling']['train_seconds']:.0f} s with its collection at the physics' own rate")
+    shown += _collection_and_controller("collect_rate_physics_ceiling", "controller_rate")
     if (RESULTS / "antmaze_default_train_other_host.json").is_file():  # hosts of one kind differ by 2x or more
         other = _load("antmaze_default_train_other_host")
         faster = other["bare_env_steps_per_second"] / run["bare_env_steps_per_second"]
         other_before = other["against_run"]
-        shown += (f"; on a host whose bare env steps {faster:.1f}x as fast, {other['train_wall_seconds']:.0f} s, "
+        shown += (f". On a host whose bare env steps {faster:.1f}x as fast: {other['train_wall_seconds']:.0f} s, "
                   f"{other['evaluation']['successes']}/100 (at {other['against']}: "
-                  f"{other_before['train_wall_seconds']:.0f} s; {other['speedup']['train']:.1f}x), collection "
-                  f"{other['collect_fraction_of_bare_env']:.2f}x the bare env's steps/s")
-    if (RESULTS / "collect_rate_physics_ceiling.json").is_file():
-        ceiling = _load("collect_rate_physics_ceiling")["median"]
-        physics = ceiling["physics_steps_per_second_2_threads"] / ceiling["bare_steps_per_second"]
-        shown += (f"; collection in two envs {ceiling['collect_fraction_of_bare_2_envs']:.2f}x the bare env's "
-                  f"steps/s (the physics alone in two threads: {physics:.2f}x)")
-    if (RESULTS / "controller_rate.json").is_file():
-        controller = _load("controller_rate")
-        shown += (f"; the ant's controller trains at {controller['speedup']['env_steps_per_second']:.2f}x the env "
-                  f"steps/s of {controller['against']}")
-        if "physics_ceiling" in controller:
-            shown += f" ({controller['physics_ceiling']['speedup']:.2f}x with its collection at the physics' rate)"
+                  f"{other_before['train_wall_seconds']:.0f} s; {other['speedup']['train']:.1f}x)"
+                  + _collection_and_controller("collect_rate_other_host", "controller_rate_other_host"))
     return (f"| the default main job (point -> ant, U-maze), training time on 2 CPU cores; collection and the "
             f"controller's training, speed-ups | {shown} | {details} |")
 
