@@ -687,6 +687,9 @@ def _collection_and_controller(collect_file: str, controller_file: str) -> str:
         controller = _load(controller_file)
         shown += (f"; the ant's controller trains at {controller['speedup']['env_steps_per_second']:.2f}x the env "
                   f"steps/s of {controller['against']}")
+        if "repeats" in controller:  # trained in several pairs: the median, and the pairs' range
+            each = [p["speedup"]["env_steps_per_second"] for p in controller["repeats"]]
+            shown += f", the median of {len(each)} pairs ({min(each):.2f}-{max(each):.2f}x)"
         if "physics_ceiling" in controller:
             shown += f" ({controller['physics_ceiling']['speedup']:.2f}x with its collection at the physics' rate)"
     return shown
