@@ -6,8 +6,9 @@ What `xmorph train --expert point --imitator ant` collects with: the ant in the 
 (the shipped controller steered at f's subgoals, f trained as the default run trains it). Each round measures,
 in one process, the bare environment's step rate under random actions, the per-step cost of the policy mean
 alone, and `collect`'s step rate with each number of envs in `--envs` (`num_envs`: blocks of the steps in
-parallel threads; this checkout only), beside the body's physics alone in as many threads (`physics_rate`: the
-ceiling of threading on this machine). With `--against REV` the same measurement runs on REV's code (a temporary git
+parallel threads), beside the body's physics alone in as many threads (`physics_rate`: the ceiling of
+threading on this machine), and the Python of a collection step (`python_us_per_step`: collection with MuJoCo's
+step made a no-op). With `--against REV` the same measurement runs on REV's code (a temporary git
 worktree, imported in a child process; `--envs` above 1 needs a REV whose `collect` takes a list of envs),
 alternating with this checkout's round by round so that both see the same machine load; the result has the
 medians of each and their ratios. Writes benchmarks/results/NAME.json (collect_rate.json).
@@ -78,7 +79,25 @@ def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str
         out.update({f"collect_steps_per_second_{n}_envs": rate, f"collect_fraction_of_bare_{n}_envs": rate / bare})
     for n in sorted({1, *envs}):
         out[f"physics_steps_per_second_{n}_threads"] = physics_rate(env, steps, n, rng)
+    out["python_us_per_step"] = _python_per_step(env, policy, steps, rng, inputs_of)
     return out
+
+
+def _python_per_step(env, policy, steps: int, rng, inputs_of) -> float:
+    """Microseconds a step of `collect` takes in one env with MuJoCo's step made a no-op: what collection costs
+    beyond the physics (the body stands still, and the time limit still ends its episodes)."""
+    import mujoco
+
+    from xmorph.rl.rollout import collect
+
+    mj_step = mujoco.mj_step
+    mujoco.mj_step = lambda *args, **kwargs: None  # the body envs call it through the module, at each step
+    try:
+        start = time.perf_counter()
+        collect(env, policy, steps, rng, inputs_of)
+        return 1e6 * (time.perf_counter() - start) / steps
+    finally:
+        mujoco.mj_step = mj_step
 
 
 def _child_round(tree: Path, steps: int, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
@@ -123,6 +142,7 @@ def main() -> None:
         result["median_against"] = before
         result["against"] = args.against
         result["policy_mean_speedup"] = before["policy_mean_us"] / result["median"]["policy_mean_us"]
+        result["python_per_step_speedup"] = before["python_us_per_step"] / result["median"]["python_us_per_step"]
         result["collect_speedup"] = result["median"]["collect_steps_per_second"] / before["collect_steps_per_second"]
         for n in (n for n in args.envs if n > 1):
             key = f"collect_steps_per_second_{n}_envs"
@@ -130,7 +150,8 @@ def main() -> None:
     path = write_result(args.name, result)
     m = result["median"]
     print(f"this checkout: bare {m['bare_steps_per_second']:.0f} steps/s, collect {m['collect_steps_per_second']:.0f} "
-          f"({m['collect_fraction_of_bare']:.0%}), policy mean {m['policy_mean_us']:.0f} us")
+          f"({m['collect_fraction_of_bare']:.0%}), policy mean {m['policy_mean_us']:.0f} us, a step's Python "
+          f"{m['python_us_per_step']:.0f} us")
     for n in (n for n in args.envs if n > 1):
         print(f"  in {n} envs: collect {m[f'collect_steps_per_second_{n}_envs']:.0f} steps/s "
               f"({m[f'collect_fraction_of_bare_{n}_envs']:.2f}x bare); physics alone in {n} threads "
@@ -138,7 +159,9 @@ def main() -> None:
               f"({m[f'physics_steps_per_second_{n}_threads'] / m['bare_steps_per_second']:.2f}x bare)")
     if theirs:
         print(f"{args.against}: collect {before['collect_fraction_of_bare']:.0%} of bare, policy mean "
-              f"{before['policy_mean_us']:.0f} us; speedup: policy mean {result['policy_mean_speedup']:.2f}x, "
+              f"{before['policy_mean_us']:.0f} us, a step's Python {before['python_us_per_step']:.0f} us; speedup: "
+              f"policy mean {result['policy_mean_speedup']:.2f}x, a step's Python "
+              f"{result['python_per_step_speedup']:.2f}x, "
               f"collect {result['collect_speedup']:.2f}x")
         for n in (n for n in args.envs if n > 1):
             print(f"  in {n} envs: {args.against} {before[f'collect_fraction_of_bare_{n}_envs']:.2f}x bare; "
