@@ -269,7 +269,9 @@ class ControllerConfig(OnPolicyConfig):
     """A controller run's checkpoint (or a saved controller.pt) to start from instead of learning to walk again."""
     action_gain: float | None = None
     """The gain on the policy's actions (None: `init_from`'s own gain, else 1)."""
-    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=256, lr=3e-4))
+    ppo: PPOConfig = field(default_factory=lambda: PPOConfig(kl_coef=0.0, minibatch_size=512, lr=3e-4))
+    """PPO without a prior; minibatches of 512, half the steps of 256 for as much learning per env step
+    (docs/why-defaults.md)."""
     eval_every: int = 20
     eval_episodes: int = 30
 
