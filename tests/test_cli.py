@@ -86,6 +86,7 @@ def test_cross_morphology_train_without_a_controller_gets_one_first(cli, tmp_pat
     # the adaptation keeps the ant's last stage's value network (its record predates `value_hidden`: as wide as
     # the policy); a controller from scratch takes the default
     assert config["value_hidden"] == (None if adapt else [64, 64])
+    assert config["ppo"]["minibatch_size"] == (256 if adapt else 512)  # likewise PPO's minibatches
     calibration = tmp_path / "r" / "controller_gain_calibration.json"
     assert calibration.is_file() == adapt
     if adapt:
