@@ -30,14 +30,11 @@ from pathlib import Path
 from benchmarks.common import ROOT, checkout, physics_rate, record_start, write_result
 
 
-def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
-    """One round in this process's xmorph: bare env, policy mean per step, collection (steps/s, us/step) in one
-    env and, for each n > 1 in `envs`, in n envs at once."""
-    import gymnasium as gym
-    import numpy as np
+def default_run_collection(seed: int = 0):
+    """What the default run collects with, in this process's xmorph (one torch thread): its trainer (the env is
+    `trainer.env`, the inputs `trainer.task.inputs`) and its policy, the state predictor pre-trained."""
     import torch
 
-    from xmorph.rl.rollout import collect
     from xmorph.sail.algorithm import SAIL
 
     torch.set_num_threads(1)
@@ -47,6 +44,18 @@ def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str
         trainer.pretrain_state_predictor()
     policy = trainer.ac.policy
     policy.predictor.load_state_dict(trainer.predictor.state_dict())
+    return trainer, policy
+
+
+def measure(steps: int, seed: int = 0, envs: tuple[int, ...] = (1,)) -> dict[str, float]:
+    """One round in this process's xmorph: bare env, policy mean per step, collection (steps/s, us/step) in one
+    env and, for each n > 1 in `envs`, in n envs at once."""
+    import gymnasium as gym
+    import numpy as np
+
+    from xmorph.rl.rollout import collect
+
+    trainer, policy = default_run_collection(seed)
     env, inputs_of = trainer.env, trainer.task.inputs
     rng = np.random.default_rng(seed)
 

@@ -20,6 +20,7 @@ benchmarks/results/NAME.json.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import subprocess
@@ -45,9 +46,7 @@ def record(out: str) -> None:
     from xmorph.rl.nets import adam
     from xmorph.rl.ppo import ActorCritic, Batch, PPOConfig, ppo_update
     from xmorph.rl.rollout import collect
-    from xmorph.sail.algorithm import SAIL
 
-    torch.set_num_threads(1)
     torch.manual_seed(0)
     numbers: dict[str, np.ndarray] = {}
 
@@ -56,12 +55,12 @@ def record(out: str) -> None:
             numbers[f"{prefix}/{field}"] = np.asarray(getattr(rollout, field))
         numbers[f"{prefix}/successes"] = np.asarray(rollout.successes, dtype=bool)
 
-    trainer = SAIL(expert="point", imitator="ant", maze="umaze", seed=0)
-    with tempfile.TemporaryDirectory() as tmp:
-        trainer.build(Path(tmp) / "run")
-        trainer.pretrain_state_predictor()
-    policy = trainer.ac.policy
-    policy.predictor.load_state_dict(trainer.predictor.state_dict())
+    # collect_rate's setup of the default run's policy, by its path: this file runs on REV's xmorph, where
+    # `benchmarks` may be REV's own
+    spec = importlib.util.spec_from_file_location("collect_rate", Path(__file__).resolve().parents[1] / "collect_rate.py")
+    collect_rate = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(collect_rate)
+    trainer, policy = collect_rate.default_run_collection(seed=0)
     env, inputs_of = trainer.env, trainer.task.inputs
     rng = np.random.default_rng(0)
     for n in (1, 2):
