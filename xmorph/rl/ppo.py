@@ -202,9 +202,11 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
                 break
             adv = (adv - adv.mean()) / (adv.std() + 1e-8) if len(adv) > 1 else adv
             surrogate = torch.min(ratio * adv, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * adv).mean()
-            kl_prior = gaussian_kl(mean, log_std.exp(), *prior).mean() if with_prior else torch.zeros(())
+            policy_loss = -surrogate
+            if with_prior:
+                kl_prior = gaussian_kl(mean, log_std.exp(), *prior).mean()
+                policy_loss = policy_loss + cfg.kl_coef * kl_prior
             value_loss = (ac.v_normalized(v_in) - returns).pow(2).mean()
-            policy_loss = -surrogate + cfg.kl_coef * kl_prior if with_prior else -surrogate
             loss = cfg.value_coef * value_loss + (policy_loss if update_policy else 0.0)
             optimizer.zero_grad()
             loss.backward()
@@ -213,7 +215,7 @@ def ppo_update(ac: ActorCritic, optimizer: torch.optim.Optimizer, batch: Batch, 
             with torch.no_grad():
                 stats["policy_loss"] += float(policy_loss)
                 stats["value_loss"] += float(value_loss)
-                stats["kl_prior"] += float(kl_prior)
+                stats["kl_prior"] += float(kl_prior) if with_prior else 0.0
                 stats["approx_kl"] += approx_kl
                 stats["clip_frac"] += float(((ratio - 1).abs() > cfg.clip).float().mean())
             count += 1
