@@ -24,6 +24,9 @@ def test_evaluate_expert_and_random_differ():
     assert good.mean_steps_to_goal is not None and 50 < good.mean_steps_to_goal < 300
     assert good.mean_return == pytest.approx(1.0)  # sparse reward: 1 on the step that succeeds
     assert bad.success_rate <= 0.2 and bad.mean_length == 300
+    # the point cannot flip: an episode that fails runs out of time
+    assert good.timeout_rate == 0.0 and bad.timeout_rate == pytest.approx(1.0 - bad.success_rate)
+    assert "out of time" in bad.summary() and bad.to_dict()["timeout_rate"] == bad.timeout_rate
 
 
 def test_plot_writes_png(tmp_path):
@@ -72,7 +75,7 @@ def test_a_time_limit_too_short_for_the_body_is_warned_once(recwarn):
     env = gym.make(env_id("point", maze.name))
     for _ in range(2):
         result = evaluate_policy(make_expert("point", env, seed=0), env, episodes=5, progress=False)
-    assert result.success_rate == 0.0
+    assert result.success_rate == 0.0 and result.timeout_rate == 1.0
     messages = [str(w.message) for w in recwarn if "time limit may be too short" in str(w.message)]
     assert len(messages) == 1 and "60 steps" in messages[0], messages
     recwarn.clear()

@@ -46,6 +46,9 @@ class EvalResult:
     """Mean steps until first within 0.45 m of the goal, over the successful episodes (None if none)."""
     mean_length: float
     flip_rate: float
+    timeout_rate: float
+    """Share of the episodes that ran out of the time limit without reaching the goal: with `flip_rate`, what
+    the failures were (the rest ended otherwise, e.g. the body fell out of its healthy range)."""
     seed: int
     trajectories: list[Trajectory] = field(default_factory=list, repr=False)
 
@@ -60,7 +63,7 @@ class EvalResult:
         steps = "n/a" if self.mean_steps_to_goal is None else f"{self.mean_steps_to_goal:.1f}"
         return (f"success {self.success_rate:.3f} (95% CI {lo:.3f}-{hi:.3f}, {self.successes}/{self.episodes})  "
                 f"goal cell {self.goal_cell_rate:.3f}  return {self.mean_return:.3f} +- {self.std_return:.3f}  "
-                f"steps to goal {steps}  flipped {self.flip_rate:.3f}")
+                f"steps to goal {steps}  flipped {self.flip_rate:.3f}  out of time {self.timeout_rate:.3f}")
 
 
 def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: gym.Env | Sequence[gym.Env],
@@ -77,7 +80,7 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         policy = policy.actor()
     envs = list(env) if isinstance(env, Sequence) else [env]
     trajectories: list[Trajectory] = []
-    returns, lengths, to_goal, cell, flips = [], [], [], [], []
+    returns, lengths, to_goal, cell, flips, timeouts = [], [], [], [], [], []
     trajectories_seen: list[Trajectory] = []  # up to 20, for the time-limit check
     for traj in tqdm(_episodes(policy, envs, episodes, seed), total=episodes, desc="evaluate", unit="ep",
                      disable=not progress, leave=False):
@@ -87,6 +90,7 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         lengths.append(len(traj))
         cell.append(bool(traj.goal_cell_reached.any()))
         flips.append(traj.flipped)
+        timeouts.append(traj.truncated and not traj.succeeded and not traj.flipped)
         if traj.succeeded:
             to_goal.append(int(np.argmax(traj.success)))
         if keep_trajectories:
@@ -105,6 +109,7 @@ def evaluate_policy(policy: Callable[[dict[str, np.ndarray]], np.ndarray], env: 
         mean_steps_to_goal=float(np.mean(to_goal)) if to_goal else None,
         mean_length=float(np.mean(lengths)) if lengths else 0.0,
         flip_rate=float(np.mean(flips)) if flips else 0.0,
+        timeout_rate=float(np.mean(timeouts)) if timeouts else 0.0,
         seed=seed,
         trajectories=trajectories,
     )

@@ -68,7 +68,7 @@ class MazeTask:
     def evaluate(self, policy: Callable, episodes: int) -> dict[str, Any]:
         result = evaluate_policy(policy, self.eval_envs, episodes=episodes, progress=False, keep_trajectories=False)
         return {"success_rate": result.success_rate, "goal_cell_rate": result.goal_cell_rate,
-                "mean_return": result.mean_return, "flip_rate": result.flip_rate}
+                "mean_return": result.mean_return, "flip_rate": result.flip_rate, "timeout_rate": result.timeout_rate}
 
     def close(self) -> None:
         self.env.close()
