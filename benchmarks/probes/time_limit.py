@@ -33,8 +33,9 @@ def within(trajectories: list, limit: int) -> dict[str, float]:
     return {"success_rate": sum(success) / n, "flip_rate": sum(flipped) / n, "goal_cell_rate": sum(cell) / n}
 
 
-def cell_limits(cell: Path, limits: list[int], episodes: int, seed: int) -> dict[str, Any]:
-    """One cell's final policy in its maze, scored within each of `limits` (and its maze's own limit)."""
+def cell_limits(cell: Path, limits: list[int], episodes: int, seed: int, suite_episodes: int | None) -> dict[str, Any]:
+    """One cell's final policy in its maze, scored within each of `limits` (and its maze's own limit); it repeats
+    the suite's score only over the suite's number of episodes."""
     import gymnasium as gym
     import yaml
 
@@ -44,7 +45,7 @@ def cell_limits(cell: Path, limits: list[int], episodes: int, seed: int) -> dict
 
     config = yaml.safe_load((cell / "config.yaml").read_text())
     body, maze = config["imitator"], config["maze"]
-    own = xmorph.make_maze_env(body, maze).spec.max_episode_steps
+    own = gym.spec(env_id(body, maze)).max_episode_steps
     longest = max([*limits, own])
     envs = [gym.make(env_id(body, maze), max_episode_steps=longest) for _ in range(2)]
     policy = load_policy(cell, env=envs[0], seed=seed)
@@ -53,7 +54,7 @@ def cell_limits(cell: Path, limits: list[int], episodes: int, seed: int) -> dict
     at_own = within(trajectories, own)
     return {"cell": cell.name, "imitator": body, "maze": maze, "seed": config["seed"], "own_limit": own,
             "episodes": episodes, "suite_success_rate": logged,
-            "matches_suite": bool(np.isclose(at_own["success_rate"], logged)) if episodes == 100 else None,
+            "matches_suite": bool(np.isclose(at_own["success_rate"], logged)) if episodes == suite_episodes else None,
             "within": {str(limit): within(trajectories, limit) for limit in sorted({*limits, own})}}
 
 
@@ -70,13 +71,15 @@ def main(argv: list[str] | None = None) -> None:
     result: dict[str, Any] = {"what": "success within longer time limits than the maze's own, from the same "
                                       "episodes: the share of a suite's failures that ran out of time",
                               "suite": str(args.suite), "limits": args.limits, "episodes": args.episodes}
+    summaries = [json.loads(p.read_text()) for p in args.suite.glob("*.json")]  # `xmorph suite`'s summary
+    suite_episodes = next((s["eval_episodes"] for s in summaries if "eval_episodes" in s), None)
     folders = sorted(p for p in (args.suite / "cells").iterdir() if (p / "result.json").is_file())
     cells = [p for p in folders if not args.cells or p.name in args.cells]
     if not cells:
         raise SystemExit(f"{args.suite}: no finished cell{' of those named' if args.cells else ''}")
     result["cells"] = []
     for cell in cells:
-        row = cell_limits(cell, args.limits, args.episodes, args.seed)
+        row = cell_limits(cell, args.limits, args.episodes, args.seed, suite_episodes)
         shown = ", ".join(f"{limit}: {r['success_rate']:.2f}" for limit, r in row["within"].items())
         print(f"{row['cell']}: success within {shown} (suite {row['suite_success_rate']:.2f})", flush=True)
         result["cells"].append(row)
