@@ -50,6 +50,8 @@ def cell_limits(cell: Path, limits: list[int], episodes: int, seed: int, suite_e
     envs = [gym.make(env_id(body, maze), max_episode_steps=longest) for _ in range(2)]
     policy = load_policy(cell, env=envs[0], seed=seed)
     trajectories = xmorph.evaluate_policy(policy, envs, episodes=episodes, seed=seed).trajectories
+    for env in envs:
+        env.close()
     logged = json.loads((cell / "result.json").read_text())["evaluation"]["success_rate"]
     at_own = within(trajectories, own)
     return {"cell": cell.name, "imitator": body, "maze": maze, "seed": config["seed"], "own_limit": own,
