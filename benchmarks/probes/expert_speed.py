@@ -5,7 +5,8 @@
 
 The expert runs its deterministic action on the body's standard Gymnasium task (Ant-v5 for the ant), seeded
 episodes up to the task's time limit. Per episode: the straight-line distance from the start, divided by the
-steps walked and the body's maze cell size, and whether the episode ended in a fall (the task terminated).
+steps walked and the body's maze cell size, and whether the task ended the episode early (Ant-v5 does when
+the torso's height leaves 0.2-1 m: a fall, or a leap).
 Beside `controller_walks`, it tells what the body itself can do from what its goal-conditioned controller has
 learned to do. Writes benchmarks/results/NAME.json.
 """
@@ -46,14 +47,14 @@ def main() -> None:
             obs, _, terminated, truncated, _ = env.step(policy(obs))
             steps += 1
         distance = float(np.linalg.norm(data.qpos[:2] - start))
-        episodes.append({"steps": steps, "fell": bool(terminated), "metres": round(distance, 2),
+        episodes.append({"steps": steps, "terminated": bool(terminated), "metres": round(distance, 2),
                          "cells_per_100_steps": 100 * distance / cell / steps})
         print(episodes[-1], flush=True)
     env.close()
     speeds = [e["cells_per_100_steps"] for e in episodes]
     result = {"body": args.body, "expert": expert, "task": env.spec.id, "cell_size_m": cell,
               "cells_per_100_steps_mean": float(np.mean(speeds)), "cells_per_100_steps_min": float(np.min(speeds)),
-              "fall_rate": float(np.mean([e["fell"] for e in episodes])), "episodes": episodes}
+              "terminated_rate": float(np.mean([e["terminated"] for e in episodes])), "episodes": episodes}
     print(f"wrote {write_result(args.name, result)}")
 
 
