@@ -6,14 +6,21 @@
 The task is `xmorph.controller.PathTask` with ControllerConfig's defaults (the subgoal 0.35-0.5 cells ahead
 along a path with turns, paid for progress along it), seen as the PPO controller sees it (the body's
 observation, then the subgoal relative to the body in cells). SAC trains with SB3's defaults (10k random steps
-first) for `--minutes` of wall clock, saving the model every 25k steps; then its deterministic action walks
+first) for `--minutes` of wall clock, saving the model every 50k steps; then its deterministic action walks
 `xmorph.controller.path_following`'s seeded paths in each maze, the same walks the PPO controllers are measured
 on. Writes benchmarks/results/NAME.json.
+
+A run resumes where it stopped: every 50k steps the model, its replay buffer and the wall clock spent so far
+are saved in the run folder (`model.zip`, `replay_buffer.pkl`, `progress.json`), and a later call with the same
+`--out` goes on from them for another `--minutes`. A model saved without its buffer (one written before the
+buffer was kept) refills it with 10k steps of its own policy before training goes on.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
 from pathlib import Path
 
@@ -52,6 +59,53 @@ class WallClock(BaseCallback):
         return time.perf_counter() - self.start < self.seconds
 
 
+class Snapshot(BaseCallback):
+    """Saves the model, its replay buffer and the wall clock spent so far every `every` steps (each file
+    written whole, then moved into place), so that a killed run loses at most `every` steps."""
+
+    def __init__(self, out: Path, every: int, seconds_before: float):
+        super().__init__()
+        self.out, self.every, self.seconds_before = out, every, seconds_before
+        self.start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps % self.every == 0:
+            self.save()
+        return True
+
+    def seconds(self) -> float:
+        return self.seconds_before + time.perf_counter() - self.start
+
+    def save(self) -> None:
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.model.save(self.out / "model.tmp.zip")
+        self.model.save_replay_buffer(self.out / "replay_buffer.tmp.pkl")
+        (self.out / "progress.tmp.json").write_text(json.dumps(
+            {"env_steps": int(self.model.num_timesteps), "train_seconds": round(self.seconds(), 1)}))
+        for name in ("model.zip", "replay_buffer.pkl", "progress.json"):
+            stem, dot, ext = name.partition(".")
+            os.replace(self.out / f"{stem}.tmp.{ext}", self.out / name)
+
+
+def sac_model(env: gym.Env, out: Path, seed: int) -> tuple[SAC, float]:
+    """A new SAC model, or the one saved in `out` with its buffer (refilled by its own policy if none was
+    saved), and the wall clock it has trained for, the refill's included."""
+    start = time.perf_counter()
+    if not (out / "model.zip").is_file():
+        return SAC("MlpPolicy", env, seed=seed, learning_starts=10_000, device="cpu", verbose=0), 0.0
+    model = SAC.load(out / "model.zip", env=env, device="cpu")
+    progress = out / "progress.json"
+    seconds = json.loads(progress.read_text())["train_seconds"] if progress.is_file() else 0.0
+    if (out / "replay_buffer.pkl").is_file():
+        model.load_replay_buffer(out / "replay_buffer.pkl")
+    else:
+        steps, model.gradient_steps = model.gradient_steps, 0  # collect with the policy, no updates
+        model.learn(10_000, reset_num_timesteps=False)
+        model.gradient_steps = steps
+    print(f"resumed {out} at {model.num_timesteps} steps, {model.replay_buffer.size()} in its buffer", flush=True)
+    return model, seconds + time.perf_counter() - start
+
+
 class SACWalker:
     """`path_following`'s policy interface over a SAC model: ``frozen_act()`` -> obs dict -> action."""
 
@@ -78,12 +132,14 @@ def main() -> None:
     out = Path(args.out or f"runs/sac-controller-{args.morphology}-s{args.seed}")
     cfg = ControllerConfig(morphology=args.morphology, maze=args.maze, task="path", seed=args.seed)
     env = RelativeGoal(make_controller_task(cfg))
-    model = SAC("MlpPolicy", env, seed=args.seed, learning_starts=10_000, device="cpu", verbose=0)
-    start = time.perf_counter()
-    model.learn(10**9, callback=[WallClock(60 * args.minutes),
-                                 CheckpointCallback(25_000, str(out / "checkpoints"), name_prefix="sac")])
-    train_seconds = time.perf_counter() - start
-    model.save(out / "model.zip")
+    model, seconds_before = sac_model(env, out, args.seed)
+    snapshot = Snapshot(out, 50_000, seconds_before)
+    if args.minutes > 0:
+        model.learn(10**9, reset_num_timesteps=False,
+                    callback=[WallClock(60 * args.minutes), snapshot,
+                              CheckpointCallback(50_000, str(out / "checkpoints"), name_prefix="sac")])
+        snapshot.save()
+    train_seconds = snapshot.seconds()
     env.close()
     walker = SACWalker(model, env.cell)
     walks = {}
