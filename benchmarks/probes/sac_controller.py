@@ -1,7 +1,7 @@
 """Whether another learner gives a body a faster gait: SAC (Stable-Baselines3's) on the controller's path task.
 
     python -m benchmarks.probes.sac_controller [--morphology ant] [--maze arena] [--minutes 60] [--seed 0]
-        [--out runs/sac-controller-ant-s0] [--walk-mazes arena large] [--walks 40] [--name sac_controller_ant]
+        [--flip-penalty 2] [--out runs/sac-controller-ant-s0] [--walk-mazes arena large] [--walks 40] [--name sac_controller_ant]
 
 The task is `xmorph.controller.PathTask` with ControllerConfig's defaults (the subgoal 0.35-0.5 cells ahead
 along a path with turns, paid for progress along it), seen as the PPO controller sees it (the body's
@@ -125,12 +125,15 @@ def main() -> None:
     parser.add_argument("--out", default=None, help="the run folder (default: runs/sac-controller-BODY-sSEED)")
     parser.add_argument("--walk-mazes", nargs="+", default=["arena", "large"])
     parser.add_argument("--walks", type=int, default=40)
+    parser.add_argument("--flip-penalty", type=float, default=ControllerConfig.flip_penalty,
+                        help="the task's penalty for a fall (a resumed run's buffer keeps the rewards it was paid)")
     parser.add_argument("--name", default="sac_controller_ant")
     args = parser.parse_args()
     torch.set_num_threads(1)
     record_start()
     out = Path(args.out or f"runs/sac-controller-{args.morphology}-s{args.seed}")
-    cfg = ControllerConfig(morphology=args.morphology, maze=args.maze, task="path", seed=args.seed)
+    cfg = ControllerConfig(morphology=args.morphology, maze=args.maze, task="path", seed=args.seed,
+                           flip_penalty=args.flip_penalty)
     env = RelativeGoal(make_controller_task(cfg))
     model, seconds_before = sac_model(env, out, args.seed)
     snapshot = Snapshot(out, 50_000, seconds_before)
@@ -149,6 +152,7 @@ def main() -> None:
                        "ahead_cells": walked["ahead_cells"], "walks": args.walks, "steps_per_walk": walked["steps"]}
         print(maze, walks[maze], flush=True)
     result = {"morphology": args.morphology, "task": "path", "trained_in": args.maze, "seed": args.seed,
+              "flip_penalty": args.flip_penalty,
               "env_steps": int(model.num_timesteps), "train_seconds": round(train_seconds, 1),
               "env_steps_per_second": round(model.num_timesteps / train_seconds, 1), "model": str(out / "model.zip"),
               "walks": walks}
