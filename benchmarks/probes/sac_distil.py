@@ -9,7 +9,9 @@ state-dependent std, so it is distilled by DAgger: round 0 walks `PathTask`'s pa
 later rounds with the student's; each round's states are labelled with SAC's deterministic action, added to
 all earlier rounds', and the student is fit to all of them again (mean squared error). Every walk adds
 Gaussian noise of SAIL's std (0.1) to the action taken, so the states cover what SAIL's exploration visits.
-Rounds alternate between `--mazes` (the open arena, then paths among a maze's walls). The student is shipped
+Rounds alternate between `--mazes` (the open arena, then paths among a maze's walls), and the student's std is
+that noise's, so that PPO fine-tuning it (`xmorph controller train --init-from OUT/controller.pt`) explores
+as it was walked. The student is shipped
 with `xmorph.controller.ship` as `OUT/controller.pt`, and both walk the same seeded paths as the PPO
 controllers (`path_following`). Writes benchmarks/results/NAME.json.
 """
@@ -91,7 +93,7 @@ def main() -> None:
     sac = SAC.load(args.sac, device="cpu")
     teacher = SACWalker(sac, cell)
     student = GaussianMLPPolicy(obs_dim, act_dim, hidden=(256, 256), cell_size=cell, activation="relu",
-                                goal_input="relative")
+                                goal_input="relative", init_log_std=float(np.log(NOISE)))
     rng = np.random.default_rng([args.seed, 7])
     xs, rounds = [], []
     for k in range(args.rounds):
