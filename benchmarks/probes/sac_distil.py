@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -119,7 +121,10 @@ def main() -> None:
             walks[maze][who] = {"fall_rate": walked["fall_rate"], "cells_per_100_steps": 100 * walked["cells_per_step"],
                                 "walks": args.walks, "steps_per_walk": walked["steps"], "ahead_cells": walked["ahead_cells"]}
             print(maze, who, walks[maze][who], flush=True)
-    result = {"morphology": args.morphology, "sac_model": args.sac, "controller": str(path), "rounds": rounds,
+    progress = Path(args.sac).with_name("progress.json")  # the SAC run's steps and wall clock, if it kept them
+    trained = json.loads(progress.read_text()) if progress.is_file() else {"env_steps": int(sac.num_timesteps)}
+    result = {"morphology": args.morphology, "sac_model": args.sac, "sac_trained": trained, "controller": str(path),
+              "rounds": rounds,
               "distil_seconds": round(distil_seconds, 1), "action_noise": NOISE, "walks": walks}
     print(f"wrote {write_result(args.name, result)}")
 
