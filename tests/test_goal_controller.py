@@ -197,3 +197,22 @@ def test_a_path_with_an_end_stops_its_subgoal_there_and_pays_reaching_it():
     assert reward > 1.0 - 0.1  # the reach bonus, less at most a step's control cost
     np.testing.assert_allclose(task.waypoints[0], obs["achieved_goal"] / task.cell)  # a new path from here
     assert task.progress == 0.0
+
+
+
+def test_the_progress_bar_keeps_the_last_evaluation_between_evaluations(tmp_path, monkeypatch):
+    import xmorph.rl.algorithm
+
+    shown = []
+
+    class Bar(xmorph.rl.algorithm.tqdm):
+        def set_postfix(self, postfix=None, **kwargs):
+            shown.append(dict(postfix))
+            super().set_postfix(postfix, **kwargs)
+
+    monkeypatch.setattr(xmorph.rl.algorithm, "tqdm", Bar)
+    cfg = ControllerConfig(morphology="point", iterations=4, steps_per_iteration=256, eval_every=2,
+                           eval_episodes=1, hidden=(16,))
+    GoalController(cfg).learn(run_dir=tmp_path / "c", progress=False)
+    rates = [p["reach_rate"] for p in shown]
+    assert rates[0] == "-" and rates[1] != "-" and rates[2] == rates[1], rates  # evaluated at 2, shown again at 3

@@ -361,6 +361,7 @@ class OnPolicyAlgorithm(Algorithm):
                 self.run.log(0, env_steps=0, **init)
                 self._save()
         bar = tqdm(total=cfg.iterations, initial=self.iteration, desc=self.label, unit="it", disable=not progress)
+        evaluated = "-"  # the bar shows the last evaluation's score until the next one
         while self.iteration < cfg.iterations:
             self.iteration += 1
             began = time.perf_counter()
@@ -393,7 +394,8 @@ class OnPolicyAlgorithm(Algorithm):
             if self.iteration % cfg.checkpoint_every == 0 or self.iteration == cfg.iterations:
                 self._save()
             bar.update(1)
-            bar.set_postfix({self.postfix: metrics.get(f"eval/{self.postfix}", "-"),
+            evaluated = metrics.get(f"eval/{self.postfix}", evaluated)
+            bar.set_postfix({self.postfix: evaluated,
                              "reward": f"{metrics['reward_mean']:.3f}"})
             if callback is not None and callback(self, {"step": self.iteration, **metrics}) is False:
                 break
