@@ -199,7 +199,6 @@ def test_a_path_with_an_end_stops_its_subgoal_there_and_pays_reaching_it():
     assert task.progress == 0.0
 
 
-
 def test_the_progress_bar_keeps_the_last_evaluation_between_evaluations(tmp_path, monkeypatch):
     import xmorph.rl.algorithm
 

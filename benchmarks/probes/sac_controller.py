@@ -83,8 +83,7 @@ class Snapshot(BaseCallback):
         (self.out / "progress.tmp.json").write_text(json.dumps(
             {"env_steps": int(self.model.num_timesteps), "train_seconds": round(self.seconds(), 1)}))
         for name in ("model.zip", "replay_buffer.pkl", "progress.json"):
-            stem, dot, ext = name.partition(".")
-            os.replace(self.out / f"{stem}.tmp.{ext}", self.out / name)
+            os.replace(self.out / name.replace(".", ".tmp.", 1), self.out / name)
 
 
 def sac_model(env: gym.Env, out: Path, seed: int) -> tuple[SAC, float]:
