@@ -105,6 +105,12 @@ def sac_model(env: gym.Env, out: Path, seed: int) -> tuple[SAC, float]:
     return model, seconds + time.perf_counter() - start
 
 
+def walk_record(walked: dict) -> dict:
+    """What a probe keeps of `path_following`'s measurement: falls, and speed in cells per 100 steps."""
+    return {"fall_rate": walked["fall_rate"], "cells_per_100_steps": 100 * walked["cells_per_step"],
+            "ahead_cells": walked["ahead_cells"], "walks": walked["walks"], "steps_per_walk": walked["steps"]}
+
+
 class SACWalker:
     """`path_following`'s policy interface over a SAC model: ``frozen_act()`` -> obs dict -> action."""
 
@@ -146,9 +152,8 @@ def main() -> None:
     walker = SACWalker(model, env.cell)
     walks = {}
     for maze in args.walk_mazes:
-        walked = path_following(walker, ControllerConfig(morphology=args.morphology, maze=maze), episodes=args.walks)
-        walks[maze] = {"fall_rate": walked["fall_rate"], "cells_per_100_steps": 100 * walked["cells_per_step"],
-                       "ahead_cells": walked["ahead_cells"], "walks": args.walks, "steps_per_walk": walked["steps"]}
+        walks[maze] = walk_record(path_following(walker, ControllerConfig(morphology=args.morphology, maze=maze),
+                                                 episodes=args.walks))
         print(maze, walks[maze], flush=True)
     result = {"morphology": args.morphology, "task": "path", "trained_in": args.maze, "seed": args.seed,
               "flip_penalty": args.flip_penalty,

@@ -29,7 +29,7 @@ import torch
 from stable_baselines3 import SAC
 
 from benchmarks.common import record_start, write_result
-from benchmarks.probes.sac_controller import SACWalker
+from benchmarks.probes.sac_controller import SACWalker, walk_record
 from xmorph.controller import ControllerConfig, make_controller_task, path_following, ship
 from xmorph.goals import relative_goal_obs
 from xmorph.rl.nets import adam
@@ -117,9 +117,7 @@ def main() -> None:
         walk_cfg = dataclasses.replace(cfg, maze=maze)
         walks[maze] = {}
         for who, policy in (("sac", teacher), ("student", student)):
-            walked = path_following(policy, walk_cfg, episodes=args.walks)
-            walks[maze][who] = {"fall_rate": walked["fall_rate"], "cells_per_100_steps": 100 * walked["cells_per_step"],
-                                "walks": args.walks, "steps_per_walk": walked["steps"], "ahead_cells": walked["ahead_cells"]}
+            walks[maze][who] = walk_record(path_following(policy, walk_cfg, episodes=args.walks))
             print(maze, who, walks[maze][who], flush=True)
     progress = Path(args.sac).with_name("progress.json")  # the SAC run's steps and wall clock, if it kept them
     trained = json.loads(progress.read_text()) if progress.is_file() else {"env_steps": int(sac.num_timesteps)}
