@@ -178,6 +178,8 @@ def test_path_following_measures_falls_and_speed(tmp_path, cli):
     code, out, err = cli("controller", "evaluate", str(tmp_path / "p"), "--walks", "--episodes", "2", "--steps",
                          "50", "--maze", "arena")
     assert code == 0 and "fall_rate" in out and "maze: arena" in out, err
+    code, out, err = cli("controller", "evaluate", str(tmp_path / "p"), "--episodes", "2")  # reach, after a path run
+    assert code == 0 and "reach_rate" in out, err
 
 
 def test_a_path_with_an_end_stops_its_subgoal_there_and_pays_reaching_it():

@@ -301,8 +301,9 @@ def make_controller_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
 
 def reach_accuracy(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: int = 50, distance: float = 1.0,
                    max_steps: int = 100, seed: int = 10_000) -> dict[str, float]:
-    """Fraction of subgoals `distance` cells away reached (within `reach_radius`) in `max_steps` steps."""
-    env = make_controller_task(dataclasses.replace(cfg, subgoal_min=distance, subgoal_max=distance))
+    """Fraction of subgoals `distance` cells away reached (within `reach_radius`) in `max_steps` steps: always
+    `SubgoalTask`'s subgoals, whichever task `cfg` trained on."""
+    env = make_controller_task(dataclasses.replace(cfg, task="reach", subgoal_min=distance, subgoal_max=distance))
     reached, steps, flips, final = 0, [], 0, []
     act = policy.frozen_act()
     for k in range(episodes):
