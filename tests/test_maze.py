@@ -88,3 +88,23 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     xmorph.register_maze(name="t_field", map=corridor, presets={"cross_body": {"ant": {"subgoal_cell": 0.7}}})
     with pytest.raises(ConfigError, match=r"maze 't_field' .*cross_body setting 'subgoal_cell' is not a SAIL"):
         SAIL(expert="point", imitator="ant", maze="t_field")
+
+
+def test_a_controller_named_in_a_mazes_yaml_is_read_beside_it(tmp_path):
+    import shutil
+
+    from xmorph.controller import shipped_controller
+    from xmorph.sail.algorithm import SAIL
+
+    (tmp_path / "t_own").mkdir()
+    shutil.copy(shipped_controller("ant"), tmp_path / "t_own" / "ant.pt")
+    text = ("name: t_own\nmap: [[1, 1, 1, 1, 1], [1, r, 0, g, 1], [1, 1, 1, 1, 1]]\n"
+            "presets:\n  cross_body:\n    ant: {controller: t_own/ant.pt}\n")
+    (tmp_path / "t_own.yaml").write_text(text)
+    xmorph.register_maze(tmp_path / "t_own.yaml")
+    assert SAIL(expert="point", imitator="ant", maze="t_own").config.controller == str(tmp_path / "t_own" / "ant.pt")
+    assert SAIL(expert="point", imitator="heavy_ant", maze="t_own").config.controller == "auto"  # the ant's alone
+    assert SAIL(expert="point", imitator="ant", maze="t_own", controller="auto").config.controller == "auto"
+    (tmp_path / "t_gone.yaml").write_text(text.replace("t_own", "t_gone"))
+    with pytest.raises(SpecError, match=r"cross_body\.ant\.controller: .*t_gone/ant\.pt: no such file"):
+        xmorph.register_maze(tmp_path / "t_gone.yaml")

@@ -222,6 +222,8 @@ def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
     unknown = sorted(set(presets) - set(list_presets()))
     if unknown:
         raise SpecError(source, "presets", f"unknown preset {unknown[0]!r}; known: {', '.join(list_presets())}")
+    presets = {preset: {body: _resolve_controller(values, preset, body, source) for body, values in bodies.items()}
+               for preset, bodies in presets.items()}
     maze = Maze(name=name, map=tuple(tuple(r) for r in grid), title=data.get("title") or _camel(name),
                 description=data.get("description", ""), max_episode_steps=steps, cell_size=cell_size,
                 presets=presets, source=source)
@@ -234,6 +236,21 @@ def maze_from_dict(data: dict[str, Any], source: str) -> Maze:
         if not any(maze.shortest_path(s, g) for g in maze.goal_cells if g != s):
             raise SpecError(source, "map", f"no goal cell can be reached from start cell {s}")
     return maze
+
+
+def _resolve_controller(values: Mapping[str, Any], preset: str, body: str, source: str) -> dict[str, Any]:
+    """A body's preset settings with a `controller` path made absolute: a relative one is read beside the maze's
+    YAML (a controller trained for this maze ships with it). A missing file is refused here, at registration."""
+    values = dict(values)
+    path = values.get("controller")
+    if isinstance(path, str) and path != "auto":
+        resolved = Path(path)
+        if not resolved.is_absolute() and not source.startswith("<"):
+            resolved = Path(source).parent / resolved
+        if not resolved.is_file():
+            raise SpecError(source, "presets", f"{preset}.{body}.controller: {resolved}: no such file")
+        values["controller"] = str(resolved)
+    return values
 
 
 def _camel(name: str) -> str:
