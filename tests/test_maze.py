@@ -1,4 +1,5 @@
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,6 +81,10 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     assert get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"] > umaze.subgoal_cells
     assert SAIL(expert="point", imitator="rover", maze="large").config.subgoal_cells == umaze.subgoal_cells
     assert SAIL(expert="point", imitator="heavy_ant", maze="large").config.subgoal_cells == umaze.subgoal_cells
+    # so is its controller, trained further in the large maze's corridors and shipped beside the maze's YAML
+    large_ant = Path(get_maze("large").source).parent / "large" / "ant" / "controller.pt"
+    assert SAIL(expert="point", imitator="ant", maze="large").config.controller == str(large_ant)
+    assert large_ant.is_file() and SAIL(expert="point", imitator="heavy_ant", maze="large").config.controller == "auto"
 
     with pytest.raises(SpecError, match="unknown preset 'cross_bodies'"):
         xmorph.register_maze(name="t_typo", map=corridor, presets={"cross_bodies": {"ant": {"subgoal_cells": 0.7}}})
