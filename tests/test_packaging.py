@@ -19,7 +19,8 @@ def test_a_wheel_installed_outside_the_clone_lists_bodies_and_trains(tmp_path):
     wheel, = wheels.glob("xmorph-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     for asset in ("assets/morphologies/ant.yaml", "assets/mazes/umaze.yaml", "assets/experts/ant/expert.zip",
-                  "assets/morphologies/ant/controller.pt", "assets/presets/cross_body.yaml", "py.typed"):
+                  "assets/morphologies/ant/controller.pt", "assets/mazes/large/ant/controller.pt",
+                  "assets/presets/cross_body.yaml", "py.typed"):
         assert f"xmorph/{asset}" in names, asset
     site = tmp_path / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(site), str(wheel)],
