@@ -99,7 +99,6 @@ def test_a_controller_named_in_a_mazes_yaml_is_read_beside_it(tmp_path):
     import shutil
 
     from xmorph.controller import shipped_controller
-    from xmorph.maze import REGISTRY as MAZES
     from xmorph.sail.algorithm import SAIL
 
     (tmp_path / "t_own").mkdir()
@@ -108,13 +107,10 @@ def test_a_controller_named_in_a_mazes_yaml_is_read_beside_it(tmp_path):
             "presets:\n  cross_body:\n    ant: {controller: t_own/ant.pt}\n")
     (tmp_path / "t_own.yaml").write_text(text)
     xmorph.register_maze(tmp_path / "t_own.yaml")
-    try:
-        own = SAIL(expert="point", imitator="ant", maze="t_own").config.controller
-        assert own == str(tmp_path / "t_own" / "ant.pt")
-        assert SAIL(expert="point", imitator="heavy_ant", maze="t_own").config.controller == "auto"  # the ant's alone
-        assert SAIL(expert="point", imitator="ant", maze="t_own", controller="auto").config.controller == "auto"
-    finally:  # a registered maze's folder is handed to a suite's workers, which load every YAML in it
-        MAZES.specs.pop("t_own")
+    assert SAIL(expert="point", imitator="ant", maze="t_own").config.controller == str(tmp_path / "t_own" / "ant.pt")
+    assert SAIL(expert="point", imitator="heavy_ant", maze="t_own").config.controller == "auto"  # the ant's alone
+    assert SAIL(expert="point", imitator="ant", maze="t_own", controller="auto").config.controller == "auto"
+    # not beside t_own.yaml: a registered maze's folder goes to a suite's workers, which load every YAML in it
     (tmp_path / "gone").mkdir()
     (tmp_path / "gone" / "t_gone.yaml").write_text(text.replace("t_own", "t_gone"))
     with pytest.raises(SpecError, match=r"cross_body\.ant\.controller: .*t_gone/ant\.pt: no such file"):
