@@ -50,5 +50,9 @@ class PointMazeExpert:
         target = self.waypoint(position, goal)
         action = self.kp * (target - position) - self.kd * velocity
         if self.noise > 0:
-            action = action + self.noise * self.rng.standard_normal(2)
+            action = action + self.action_noise()
         return np.clip(action, -1.0, 1.0)
+
+    def action_noise(self) -> np.ndarray:
+        """This step's noise on the action: independent N(0, noise^2) draws."""
+        return self.noise * self.rng.standard_normal(2)
