@@ -71,16 +71,20 @@ def test_a_mazes_preset_settings_sit_over_the_preset_and_under_the_users():
     presets = {"cross_body": {"ant": {"subgoal_cells": 0.7}, "default": {"subgoal_cells": 0.6}}}
     xmorph.register_maze(name="t_long", map=corridor, presets=presets)
     assert get_maze("t_long").summary()["presets"] == presets
-    umaze = SAIL(expert="point", imitator="ant", maze="umaze").config
+    plain = SAIL(expert="point", imitator="ant", maze="medium").config  # a maze that sets nothing for the ant
     ant = SAIL(expert="point", imitator="ant", maze="t_long").config
-    assert ant.preset == "cross_body" and ant.subgoal_cells == 0.7 and ant.min_subgoal_cells == umaze.min_subgoal_cells
+    assert ant.preset == "cross_body" and ant.subgoal_cells == 0.7 and ant.min_subgoal_cells == plain.min_subgoal_cells
     assert SAIL(expert="point", imitator="rover", maze="t_long").config.subgoal_cells == 0.6  # the default
     assert SAIL(expert="point", imitator="ant", maze="t_long", subgoal_cells=0.5).config.subgoal_cells == 0.5
     assert SAIL(expert="point", imitator="point", maze="t_long").config.subgoal_cells is None  # another preset
-    # the large maze's entry is the ant's alone: another body, a variant of the ant too, keeps the preset's subgoals
-    assert get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"] > umaze.subgoal_cells
-    assert SAIL(expert="point", imitator="rover", maze="large").config.subgoal_cells == umaze.subgoal_cells
-    assert SAIL(expert="point", imitator="heavy_ant", maze="large").config.subgoal_cells == umaze.subgoal_cells
+    # the built-in mazes' entries are the ant's alone: another body, a variant of the ant too, keeps the preset's
+    # subgoals; the U-maze's are nearer (aimed through as far), the large maze's further
+    umaze = SAIL(expert="point", imitator="ant", maze="umaze").config
+    assert umaze.subgoal_cells < plain.subgoal_cells and umaze.min_subgoal_cells == plain.min_subgoal_cells
+    assert get_maze("large").preset_settings("cross_body", "ant")["subgoal_cells"] > plain.subgoal_cells
+    for maze in ("umaze", "large"):
+        assert SAIL(expert="point", imitator="rover", maze=maze).config.subgoal_cells == plain.subgoal_cells
+        assert SAIL(expert="point", imitator="heavy_ant", maze=maze).config.subgoal_cells == plain.subgoal_cells
     # so is its controller, trained further in the large maze's corridors and shipped beside the maze's YAML
     large_ant = Path(get_maze("large").source).parent / "large" / "ant" / "controller.pt"
     assert SAIL(expert="point", imitator="ant", maze="large").config.controller == str(large_ant)
