@@ -104,7 +104,7 @@ def antmaze() -> tuple[str, dict]:
 
 MAZES_SOURCES = ["antmaze_mazes", "antmaze_mazes_value64", "antmaze_mazes_large_value64", "antmaze_umaze_minibatch256",
                  "antmaze_medium_minibatch256", "antmaze_large_subgoal_cells08", "antmaze_mazes_default_command",
-                 "antmaze_large_maze_controller", "antmaze_large_maze_controller_kl3"]
+                 "antmaze_large_maze_controller", "antmaze_large_maze_controller_kl3", "antmaze_umaze_near_subgoals"]
 """`xmorph suite benchmarks/experiments/mazes.yaml` summaries; a later one replaces an earlier one's mazes."""
 
 
