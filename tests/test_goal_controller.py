@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 import xmorph
 from xmorph.controller import (ControllerConfig, GoalController, PathTask, SubgoalTask, in_line_of_sight,
@@ -37,6 +38,34 @@ def test_progress_is_rewarded_and_flips_are_penalised():
     assert terminated and info["flipped"] and reward < -1.0
 
 
+def test_the_tilt_cost_charges_sin_squared_of_the_torsos_tilt_and_nothing_when_level():
+    def step_tilted(task, degrees):
+        task.reset(seed=0)
+        qpos = task.maze_env.data.qpos.copy()
+        half = np.radians(degrees) / 2  # about the x axis, so the torso's z axis keeps z = cos(tilt)
+        qpos[2], qpos[3:7] = 0.75, [np.cos(half), np.sin(half), 0, 0]
+        task.maze_env.body_env.set_state(qpos, np.zeros_like(task.maze_env.data.qvel))
+        return task.step(np.zeros(8))
+
+    for make in (lambda cost: SubgoalTask(xmorph.make_maze_env("ant", "arena", continuing_task=True),
+                                          tilt_cost=cost),
+                 lambda cost: PathTask(xmorph.make_maze_env("ant", "arena", continuing_task=True),
+                                       tilt_cost=cost)):
+        plain, tilted = make(0.0), make(2.0)
+        _, free, _, _, _ = step_tilted(plain, 40)
+        _, charged, terminated, _, _ = step_tilted(tilted, 40)
+        up = float(tilted.maze_env.data.xmat[tilted.maze_env.model.body("torso").id, 8])
+        assert not terminated and 0.5 < up < 0.9
+        np.testing.assert_allclose(free - charged, 2.0 * (1 - up * up), rtol=1e-9)
+        _, free, _, _, _ = step_tilted(plain, 0)
+        _, charged, _, _, _ = step_tilted(tilted, 0)
+        assert abs(free - charged) < 1e-3
+
+    point = xmorph.make_maze_env("point", "arena", continuing_task=True)
+    with pytest.raises(xmorph.XmorphError, match="upright part"):
+        PathTask(point, tilt_cost=1.0)
+
+
 def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
     cfg = ControllerConfig(morphology="point", iterations=2, steps_per_iteration=512, eval_every=2,
                            eval_episodes=2, checkpoint_every=1, hidden=(16,))
@@ -62,7 +91,6 @@ def test_controller_training_runs_resumes_and_evaluates(tmp_path, cli):
 
 
 def test_a_warm_start_with_another_value_network_loads_the_policy_alone(tmp_path):
-    import pytest
     import torch
 
     first = ControllerConfig(morphology="point", iterations=1, steps_per_iteration=256, eval_every=1,
@@ -115,7 +143,6 @@ def test_controller_command_line_round_trips_flags_and_set_fields():
     given by --set included; a field the config lacks is refused."""
     import shlex
 
-    import pytest
 
     from xmorph.cli import _controller_command, _controller_config, build_parser
     from xmorph.errors import XmorphError

@@ -49,13 +49,15 @@ class SubgoalTask(gym.Wrapper):
 
     def __init__(self, env: gym.Env, subgoal_min: float = 0.25, subgoal_max: float = 1.0,
                  reach_radius: float = 0.15, progress_scale: float = 10.0, reach_bonus: float = 1.0,
-                 ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05):
+                 ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05,
+                 tilt_cost: float = 0.0):
         super().__init__(env)
         self.maze_env = env.unwrapped
         self.cell = self.maze_env.cell_size
         self.subgoal_min, self.subgoal_max = subgoal_min, subgoal_max
         self.reach_radius, self.progress_scale, self.reach_bonus = reach_radius, progress_scale, reach_bonus
         self.ctrl_cost, self.flip_penalty, self.alive_bonus = ctrl_cost, flip_penalty, alive_bonus
+        self.tilt_cost = tilt_penalty(self.maze_env, tilt_cost)
         self.subgoal = np.zeros(2)
         self._distance = 0.0
         self.reached = 0
@@ -94,9 +96,27 @@ class SubgoalTask(gym.Wrapper):
             self._draw(here)
         if info["flipped"]:
             reward -= self.flip_penalty
+        if self.tilt_cost is not None:
+            reward -= self.tilt_cost()
         obs["desired_goal"] = self.subgoal.copy()
         info = {**info, "success": self.reached > 0, "subgoals_reached": self.reached}
         return obs, reward, terminated, truncated, info
+
+
+def tilt_penalty(maze_env, tilt_cost: float) -> Callable[[], float] | None:
+    """``tilt_cost() = tilt_cost * sin^2(tilt of the body's upright part)``, the orientation term of legged-robot
+    rewards: it pays to stay level before a fall, where the flip penalty counts only the fall. None at 0."""
+    if not tilt_cost:
+        return None
+    upright = maze_env.morphology.uprightness(maze_env.body_env.model, maze_env.body_env.data)
+    if upright is None:
+        raise XmorphError(f"tilt_cost needs a morphology with an upright part; {maze_env.morphology.name!r} "
+                          f"names none (field 'upright: {{body: ..., min: ...}}')")
+
+    def cost() -> float:
+        up = upright()
+        return tilt_cost * (1.0 - up * up if up > 0 else 1.0)
+    return cost
 
 
 def in_line_of_sight(maze, a: np.ndarray, b: np.ndarray) -> bool:
@@ -112,14 +132,15 @@ class PathTask(gym.Wrapper):
     a state predictor's subgoals are not. Segments are `segment_min`..`segment_max` cells long, each turning
     at most `turn_max` degrees from the last, in line of sight among the maze's walls (a dead end turns back).
     Reward = progress along the path (cells) times `progress_scale`, the alive bonus, the control cost and the
-    flip penalty of `SubgoalTask`. With `path_cells` a path ends after half to 1.5 times that many cells: the
+    flip penalty (and tilt cost) of `SubgoalTask`. With `path_cells` a path ends after half to 1.5 times that many cells: the
     subgoal stops at its end, as SAIL's does at the goal, and reaching it (within `reach_radius`) pays
     `reach_bonus` and starts a new path there."""
 
     def __init__(self, env: gym.Env, ahead_min: float = 0.35, ahead_max: float = 0.5, segment_min: float = 0.5,
                  segment_max: float = 1.5, turn_max: float = 90.0, progress_scale: float = 10.0,
                  ctrl_cost: float = 0.01, flip_penalty: float = 2.0, alive_bonus: float = 0.05,
-                 path_cells: float | None = None, reach_radius: float = 0.15, reach_bonus: float = 1.0):
+                 path_cells: float | None = None, reach_radius: float = 0.15, reach_bonus: float = 1.0,
+                 tilt_cost: float = 0.0):
         super().__init__(env)
         self.maze_env = env.unwrapped
         self.cell = self.maze_env.cell_size
@@ -127,6 +148,7 @@ class PathTask(gym.Wrapper):
         self.segment_min, self.segment_max, self.turn_max = segment_min, segment_max, turn_max
         self.progress_scale, self.ctrl_cost = progress_scale, ctrl_cost
         self.flip_penalty, self.alive_bonus = flip_penalty, alive_bonus
+        self.tilt_cost = tilt_penalty(self.maze_env, tilt_cost)
         self.path_cells, self.reach_radius, self.reach_bonus = path_cells, reach_radius, reach_bonus
         self._end = np.inf
         self.waypoints: list[np.ndarray] = []
@@ -216,6 +238,8 @@ class PathTask(gym.Wrapper):
             self._new_path(here, self._heading)
         if info["flipped"]:
             reward -= self.flip_penalty
+        if self.tilt_cost is not None:
+            reward -= self.tilt_cost()
         obs["desired_goal"] = self._subgoal()
         return obs, reward, terminated, truncated, {**info, "path_progress": progress, "paths_done": self.reached}
 
@@ -249,6 +273,8 @@ class ControllerConfig(OnPolicyConfig):
     """Penalty when the body flips, which also ends the episode."""
     alive_bonus: float = 0.05
     """Reward per step upright: without it a body paying control costs would rather flip and end the episode."""
+    tilt_cost: float = 0.0
+    """Cost per step times sin^2 of the upright part's tilt (`tilt_penalty`; 0: none)."""
     task: str = "reach"
     """'reach' (`SubgoalTask`: subgoals to reach, one after another) or 'path' (`PathTask`: a subgoal kept
     `ahead_min`..`ahead_max` cells ahead along a path with turns, as SAIL's subgoals are)."""
@@ -276,7 +302,7 @@ class ControllerConfig(OnPolicyConfig):
     eval_episodes: int = 30
 
     bounds = {"subgoal_min": "> 0", "subgoal_max": "> 0", "reach_radius": "> 0", "ctrl_cost": ">= 0",
-              "flip_penalty": ">= 0", "ahead_min": "> 0", "ahead_max": "> 0", "segment_min": "> 0",
+              "flip_penalty": ">= 0", "tilt_cost": ">= 0", "ahead_min": "> 0", "ahead_max": "> 0", "segment_min": "> 0",
               "segment_max": "> 0", "turn_max": "[0, 180]", "path_cells": "> 0", "action_gain": "> 0"}
 
     def __post_init__(self):
@@ -292,11 +318,11 @@ def make_controller_task(cfg: ControllerConfig) -> SubgoalTask | PathTask:
     if cfg.task == "path":
         return PathTask(env, cfg.ahead_min, cfg.ahead_max, cfg.segment_min, cfg.segment_max, cfg.turn_max,
                         cfg.progress_scale, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus, cfg.path_cells,
-                        cfg.reach_radius, cfg.reach_bonus)
+                        cfg.reach_radius, cfg.reach_bonus, cfg.tilt_cost)
     if cfg.task != "reach":
         raise XmorphError(f"controller task {cfg.task!r}: expected 'reach' or 'path'")
     return SubgoalTask(env, cfg.subgoal_min, cfg.subgoal_max, cfg.reach_radius, cfg.progress_scale,
-                       cfg.reach_bonus, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus)
+                       cfg.reach_bonus, cfg.ctrl_cost, cfg.flip_penalty, cfg.alive_bonus, cfg.tilt_cost)
 
 
 def reach_accuracy(policy: GaussianMLPPolicy, cfg: ControllerConfig, episodes: int = 50, distance: float = 1.0,

@@ -138,16 +138,24 @@ class Morphology:
     def env_class(self) -> type:
         return import_object(self.env, f"{self.source}: field 'env'")
 
-    def upside_down_test(self, model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], bool] | None:
-        """``upside_down()`` for a simulation of this body, or None when it names no `upright` body: the z
-        component of that body's z axis in world coordinates below `min_upright` (1 upright, < 0 flipped)."""
+    def uprightness(self, model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], float] | None:
+        """``uprightness()`` for a simulation of this body, or None when it names no `upright` body: the z
+        component of that body's z axis in world coordinates (1 upright, 0 on its side, < 0 flipped)."""
         if not self.upright_body:
             return None
         part = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, self.upright_body)
         if part < 0:
             raise XmorphError(f"morphology {self.name!r}: its upright body {self.upright_body!r} is not in its "
                               f"simulated model")
-        return lambda: bool(data.xmat[part, 8] < self.min_upright)
+        return lambda: float(data.xmat[part, 8])
+
+    def upside_down_test(self, model: mujoco.MjModel, data: mujoco.MjData) -> Callable[[], bool] | None:
+        """``upside_down()`` for a simulation of this body, or None when it names no `upright` body:
+        `uprightness` below `min_upright`."""
+        upright = self.uprightness(model, data)
+        if upright is None:
+            return None
+        return lambda: upright() < self.min_upright
 
     def make_body_env(self, xml_file: str, render_mode: str | None = None, **kwargs: Any):
         """Instantiate the bare-body env on a given XML (which may contain a maze around the body)."""
