@@ -111,6 +111,30 @@ def test_a_body_in_the_env_var_folder_may_build_on_any_built_in_one(tmp_path):
     assert done.stdout.strip() == "light_swimmer"
 
 
+def test_a_body_registered_from_its_yaml_hands_on_that_file_and_not_the_files_beside_it(tmp_path):
+    """A suite's Ray workers see the bodies this process registered through the env var. A YAML registered by
+    its path hands on that file alone: its folder may hold files this process never read, one of them invalid,
+    which made every worker fail to import when the folder was handed on."""
+    import os
+    import subprocess
+    import sys
+
+    import xmorph.morphology as mm
+
+    good, bad = tmp_path / "stiff.yaml", tmp_path / "broken.yaml"
+    good.write_text("name: t_file_swimmer\nbase: light_swimmer\nmodify: {gear: 2.0}\n")
+    bad.write_text("name: t_file_broken\nbase: no_such_body\n")
+    xmorph.register_morphology(good)
+    sources = mm.REGISTRY.user_sources()
+    assert good.resolve() in sources and tmp_path.resolve() not in sources
+    show = "import xmorph; print(xmorph.get_morphology('t_file_swimmer').base)"
+    for paths, works in ((sources, True), ([tmp_path], False)):
+        env = {**os.environ, mm.PATH_ENV_VAR: os.pathsep.join(str(p) for p in paths)}
+        done = subprocess.run([sys.executable, "-c", show], env=env, capture_output=True, text=True)
+        assert (done.returncode == 0) == works, done.stderr
+        assert (done.stdout.strip() == "light_swimmer") if works else "broken.yaml" in done.stderr
+
+
 def test_modifiers_compose_through_bases():
     xmorph.register_morphology(name="t_heavy", base="ant", modify={"density": 2.0})
     heavier = xmorph.register_morphology(name="t_heavier", base="t_heavy", modify={"density": 1.5})

@@ -142,11 +142,11 @@ class Maze:
 # Registry
 # --------------------------------------------------------------------------------------------------------------
 
-def _load_dir(directory: Path) -> None:
-    load_maze_dir(directory)
+def _load(path: Path) -> None:
+    REGISTRY.load_path(path, load_maze_dir, register_maze)
 
 
-REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", MAZES_DIR, PATH_ENV_VAR, _load_dir)
+REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", MAZES_DIR, PATH_ENV_VAR, _load)
 
 
 def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = None, /, **fields: Any) -> Maze:

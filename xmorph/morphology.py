@@ -207,11 +207,11 @@ class Morphology:
 # Registry (shaped like gymnasium.register / gymnasium.make)
 # --------------------------------------------------------------------------------------------------------------
 
-def _load_dir(directory: Path) -> None:
-    load_morphology_dir(directory)
+def _load(path: Path) -> None:
+    REGISTRY.load_path(path, load_morphology_dir, _register_yaml)
 
 
-REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", MORPHOLOGIES_DIR, PATH_ENV_VAR, _load_dir)
+REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", MORPHOLOGIES_DIR, PATH_ENV_VAR, _load)
 
 
 def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike | None = None, /,

@@ -1,5 +1,5 @@
 """What the morphology and maze registries share: named specs, loaded lazily from a built-in folder and the
-folders in an environment variable, plus YAML reading with errors that name the file."""
+folders (or single YAML files) in an environment variable, plus YAML reading with errors that name the file."""
 
 from __future__ import annotations
 
@@ -16,9 +16,10 @@ T = TypeVar("T")
 
 
 class SpecRegistry(Generic[T]):
-    def __init__(self, kind: str, builtin_dir: Path, env_var: str, load_dir: Callable[[Path], Any]):
+    def __init__(self, kind: str, builtin_dir: Path, env_var: str, load: Callable[[Path], Any]):
         self.kind, self.builtin_dir, self.env_var = kind, builtin_dir, env_var
-        self._load_dir = load_dir
+        self._load = load
+        """Registers every YAML of a folder, or one YAML file."""
         self.specs: dict[str, T] = {}
         self.listeners: list[Callable[[str], None]] = []
         """Called with a spec's name once it is registered (`xmorph.registration` adds the Gymnasium ids)."""
@@ -33,24 +34,41 @@ class SpecRegistry(Generic[T]):
         self._loaded.add(path)
         return path
 
-    def user_dirs(self) -> list[Path]:
-        """The folders besides the built-in one whose YAML files registered the specs held now (loaded by a
-        `--*-dir` option, the environment variable or a call), for processes that must see the same specs (a
-        suite's Ray workers). A folder whose files failed to load registered nothing and is left out."""
+    def load_path(self, path: Path, load_dir: Callable[[Path], Any], load_file: Callable[[Path], Any]) -> None:
+        """Load a folder of YAMLs, or one YAML file (remembered, so that it is loaded once)."""
+        if path.is_file():
+            self._loaded.add(path.resolve())
+            load_file(path)
+        else:
+            load_dir(path)
+
+    def user_sources(self) -> list[Path]:
+        """Where the specs held now came from, besides the built-in folder, for processes that must see the same
+        specs (a suite's Ray workers, through the environment variable): each folder that was loaded whole (a
+        `--*-dir` option, the environment variable, a folder call) and each YAML file registered on its own,
+        not its folder, whose other files this process never read. In the order they were registered, so a
+        base comes before the bodies built on it. A folder whose files failed to load registered nothing and is
+        left out."""
         builtin = self.builtin_dir.resolve()
-        folders = {Path(spec.source).resolve().parent for spec in self.specs.values()  # type: ignore[attr-defined]
-                   if not spec.source.startswith("<")}  # type: ignore[attr-defined]
-        return sorted(d for d in folders if d != builtin)
+        sources: list[Path] = []
+        for spec in self.specs.values():
+            if spec.source.startswith("<"):  # type: ignore[attr-defined]
+                continue  # registered by a Python call: no file to hand on
+            path = Path(spec.source).resolve()  # type: ignore[attr-defined]
+            source = path.parent if path.parent in self._loaded else path
+            if source != builtin and source not in sources:
+                sources.append(source)
+        return sources
 
     def ensure_loaded(self) -> None:
         if self._loading:  # a spec registered while a folder loads asks again: finish the folders in order
             return
-        dirs = [self.builtin_dir] + [Path(p) for p in os.environ.get(self.env_var, "").split(os.pathsep) if p]
+        paths = [self.builtin_dir] + [Path(p) for p in os.environ.get(self.env_var, "").split(os.pathsep) if p]
         self._loading = True
         try:
-            for d in dirs:
-                if d.resolve() not in self._loaded:
-                    self._load_dir(d)
+            for path in paths:
+                if path.resolve() not in self._loaded:
+                    self._load(path)
         finally:
             self._loading = False
 

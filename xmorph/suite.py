@@ -186,16 +186,17 @@ def _lookup(config: dict[str, Any], dotted: str) -> Any:
 
 
 def _user_spec_paths() -> dict[str, str]:
-    """The morphology and maze folders this process loaded (`--morphology-dir`, `--maze-dir`, the environment
-    variables), as the environment variables a Ray worker reads them from, so the cells see the same bodies and
-    mazes. On a cluster the folders must exist at the same paths on every node. Bodies registered by a Python
-    call live in this process only; put them in a YAML folder to run them as cells."""
+    """The morphology and maze folders and YAML files this process loaded (`--morphology-dir`, `--maze-dir`, the
+    environment variables, a call with a path), as the environment variables a Ray worker reads them from, so
+    the cells see the same bodies and mazes, and no file beside them that this process did not read. On a
+    cluster they must exist at the same paths on every node. Bodies registered by a Python call with fields
+    live in this process only; put them in a YAML to run them as cells."""
 
     paths = {}
     for registry, var in ((MORPHOLOGIES, MORPHOLOGY_PATH), (MAZES, MAZE_PATH)):
         registry.ensure_loaded()
-        if folders := registry.user_dirs():
-            paths[var] = os.pathsep.join(str(d) for d in folders)
+        if sources := registry.user_sources():
+            paths[var] = os.pathsep.join(str(p) for p in sources)
     return paths
 
 
