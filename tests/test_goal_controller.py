@@ -143,7 +143,6 @@ def test_controller_command_line_round_trips_flags_and_set_fields():
     given by --set included; a field the config lacks is refused."""
     import shlex
 
-
     from xmorph.cli import _controller_command, _controller_config, build_parser
     from xmorph.errors import XmorphError
 

@@ -131,10 +131,10 @@ class PathTask(gym.Wrapper):
     the body's projection on it (drawn per episode from `ahead_min`..`ahead_max`), so it is never reached, as
     a state predictor's subgoals are not. Segments are `segment_min`..`segment_max` cells long, each turning
     at most `turn_max` degrees from the last, in line of sight among the maze's walls (a dead end turns back).
-    Reward = progress along the path (cells) times `progress_scale`, the alive bonus, the control cost and the
-    flip penalty (and tilt cost) of `SubgoalTask`. With `path_cells` a path ends after half to 1.5 times that many cells: the
-    subgoal stops at its end, as SAIL's does at the goal, and reaching it (within `reach_radius`) pays
-    `reach_bonus` and starts a new path there."""
+    Reward = progress along the path (cells) times `progress_scale`, the alive bonus, the control cost, the
+    flip penalty and the tilt cost of `SubgoalTask`. With `path_cells` a path ends after half to 1.5 times that
+    many cells: the subgoal stops at its end, as SAIL's does at the goal, and reaching it (within
+    `reach_radius`) pays `reach_bonus` and starts a new path there."""
 
     def __init__(self, env: gym.Env, ahead_min: float = 0.35, ahead_max: float = 0.5, segment_min: float = 0.5,
                  segment_max: float = 1.5, turn_max: float = 90.0, progress_scale: float = 10.0,

@@ -142,11 +142,15 @@ class Maze:
 # Registry
 # --------------------------------------------------------------------------------------------------------------
 
-def _load(path: Path) -> None:
-    REGISTRY.load_path(path, load_maze_dir, register_maze)
+def _load_dir(directory: Path) -> None:
+    load_maze_dir(directory)
 
 
-REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", MAZES_DIR, PATH_ENV_VAR, _load)
+def _load_file(path: Path) -> None:
+    register_maze(path)
+
+
+REGISTRY: SpecRegistry[Maze] = SpecRegistry("maze", MAZES_DIR, PATH_ENV_VAR, _load_dir, _load_file)
 
 
 def register_maze(spec: Maze | Mapping[str, Any] | str | os.PathLike | None = None, /, **fields: Any) -> Maze:

@@ -207,11 +207,16 @@ class Morphology:
 # Registry (shaped like gymnasium.register / gymnasium.make)
 # --------------------------------------------------------------------------------------------------------------
 
-def _load(path: Path) -> None:
-    REGISTRY.load_path(path, load_morphology_dir, _register_yaml)
+def _load_dir(directory: Path) -> None:
+    load_morphology_dir(directory)
 
 
-REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", MORPHOLOGIES_DIR, PATH_ENV_VAR, _load)
+def _load_file(path: Path) -> None:
+    _register_yaml(path)
+
+
+REGISTRY: SpecRegistry[Morphology] = SpecRegistry("morphology", MORPHOLOGIES_DIR, PATH_ENV_VAR, _load_dir,
+                                                  _load_file)
 
 
 def register_morphology(spec: Morphology | Mapping[str, Any] | str | os.PathLike | None = None, /,

@@ -16,10 +16,11 @@ T = TypeVar("T")
 
 
 class SpecRegistry(Generic[T]):
-    def __init__(self, kind: str, builtin_dir: Path, env_var: str, load: Callable[[Path], Any]):
+    def __init__(self, kind: str, builtin_dir: Path, env_var: str, load_dir: Callable[[Path], Any],
+                 load_file: Callable[[Path], Any]):
         self.kind, self.builtin_dir, self.env_var = kind, builtin_dir, env_var
-        self._load = load
-        """Registers every YAML of a folder, or one YAML file."""
+        self._load_dir, self._load_file = load_dir, load_file
+        """Register every YAML of a folder; register one YAML file."""
         self.specs: dict[str, T] = {}
         self.listeners: list[Callable[[str], None]] = []
         """Called with a spec's name once it is registered (`xmorph.registration` adds the Gymnasium ids)."""
@@ -33,14 +34,6 @@ class SpecRegistry(Generic[T]):
             raise XmorphError(f"{self.kind} folder {path} does not exist")
         self._loaded.add(path)
         return path
-
-    def load_path(self, path: Path, load_dir: Callable[[Path], Any], load_file: Callable[[Path], Any]) -> None:
-        """Load a folder of YAMLs, or one YAML file (remembered, so that it is loaded once)."""
-        if path.is_file():
-            self._loaded.add(path.resolve())
-            load_file(path)
-        else:
-            load_dir(path)
 
     def user_sources(self) -> list[Path]:
         """Where the specs held now came from, besides the built-in folder, for processes that must see the same
@@ -67,8 +60,13 @@ class SpecRegistry(Generic[T]):
         self._loading = True
         try:
             for path in paths:
-                if path.resolve() not in self._loaded:
-                    self._load(path)
+                if path.resolve() in self._loaded:
+                    continue
+                if path.is_file():  # one YAML, remembered as a folder is, so that it is loaded once
+                    self._loaded.add(path.resolve())
+                    self._load_file(path)
+                else:
+                    self._load_dir(path)
         finally:
             self._loading = False
 
